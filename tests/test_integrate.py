@@ -227,3 +227,53 @@ def test_bdf2_keeps_static_equilibrium_and_the_zero_activation_limit(vas):
     gap = {a: np.max(np.abs(runs[0.0].l_ce - runs[a].l_ce)) / vas.l_opt[0] for a in (1e-6, 1e-8)}
     # measured 1.1e-4 and 1.1e-5 l_opt: the gap closes as a -> 0
     assert gap[1e-8] < 3e-5 and gap[1e-8] < 0.3 * gap[1e-6]
+
+
+def _fresh_euler_loop():
+    """``advance_euler`` in a new, uncached compiled function, so its optimized IR can be read."""
+    import numba
+
+    from myotendon._jit import FASTMATH
+    from myotendon.integrate import advance_euler
+
+    @numba.njit(fastmath=set(FASTMATH), error_model="numpy")
+    def steps(p, form, dt, u, l_mtu, a, l_ce, v_ce):
+        advance_euler(p, form, dt, u, l_mtu, a, l_ce, v_ce)
+
+    return steps
+
+
+@pytest.mark.parametrize("form", sorted(FORMULATIONS))
+def test_explicit_loop_over_muscles_compiles_to_simd(gh2010, form):
+    # The explicit kernel's speed (benchmarks/kernel.py) rests on LLVM vectorizing its loop over
+    # muscles; a branchy curve or a reference to the parameter array held across a branch
+    # silently turns it back into scalar code, so the compiled IR is checked for vector division.
+    import re
+
+    steps = _fresh_euler_loop()
+    n = len(gh2010)
+    l_mtu = gh2010.l_opt + gh2010.l_slack
+    a, v_ce = np.full(n, 0.5), np.zeros(n)
+    l_ce = equilibrium(gh2010, l_mtu, a)
+    steps(gh2010.packed, FORMULATIONS[form], 1e-4, np.ones(n), l_mtu, a, l_ce, v_ce)
+    ir = steps.inspect_llvm(steps.signatures[0])
+    assert re.search(r"fdiv [a-z ]*<\d+ x double>", ir), "the Euler loop over muscles is not vectorized"
+    assert np.all(np.isfinite(v_ce)) and np.all(v_ce < 0.0)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "implicit"])
+def test_a_muscle_result_does_not_depend_on_its_neighbours(gh2010, method):
+    # In a set, most muscles run in the SIMD body of the loop and the last few in its scalar
+    # remainder; alone, a muscle runs in the remainder. Both must give the same bits.
+    from myotendon.params import MuscleSet
+
+    base = list(gh2010)
+    big = MuscleSet([m.replace(name=f"{m.name}{j}") for j in range(5) for m in base])
+    l_mtu = big.l_opt + big.l_slack
+    u = np.where(np.arange(201)[:, None] < 100, 1.0, 0.05) * np.ones(len(big))
+    together = simulate(big, 0.02, 1e-4, l_mtu, u, method=method, a0=0.05)
+    for i in (0, 3, 17, len(big) - 1):
+        alone = simulate(big.select([big.names[i]]), 0.02, 1e-4, l_mtu[i:i + 1], u[:, i:i + 1],
+                         method=method, a0=0.05)
+        assert np.array_equal(alone.f_se[:, 0], together.f_se[:, i])
+        assert np.array_equal(alone.l_ce[:, 0], together.l_ce[:, i])

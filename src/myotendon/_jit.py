@@ -45,10 +45,15 @@ def _drop_stale_caches(package: Path) -> None:
 
 _drop_stale_caches(Path(__file__).resolve().parent)
 
+FASTMATH = frozenset({"arcp", "contract"})
+"""The fast-math flags of every compiled function (see the module docstring)."""
+
 kernel = functools.partial(
-    numba.njit, cache=True, nogil=True, fastmath={"arcp", "contract"}, error_model="numpy"
+    numba.njit, cache=True, nogil=True, fastmath=set(FASTMATH), error_model="numpy"
 )
 """Decorator for scalar and loop kernels (``numba.njit`` with the package's policy)."""
 
-ufunc = functools.partial(numba.vectorize, cache=True, nopython=True)
-"""Decorator for the broadcasting NumPy ufuncs built from scalar kernels."""
+ufunc = functools.partial(numba.vectorize, cache=True, nopython=True, fastmath=set(FASTMATH))
+"""Decorator for the broadcasting NumPy ufuncs built from scalar kernels. The same fast-math
+flags as :data:`kernel`: an inlined kernel is compiled with its caller's flags, so a ufunc
+without them would round differently (no fused multiply-add) from the kernel it wraps."""

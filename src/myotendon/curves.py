@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel, ufunc
+from myotendon._math import exp
 
 # Shape constants (SPEC §2); each is overridable per muscle in ``MuscleParams``.
 W = 0.56
@@ -70,7 +71,7 @@ def f_l(l_ce_norm: float, w: float, c: float) -> float:
     ``f_L(1 ± w) = exp(c)``. ``c`` is stored as ``ln 0.05``, not 0.05.
     """
     x = abs((l_ce_norm - 1.0) / w)
-    return math.exp(c * x * x * x)
+    return exp(c * x * x * x)
 
 
 @kernel
@@ -128,13 +129,12 @@ def f_v_inv(f_v_norm: float, n: float, k: float) -> float:
     The closed eccentric form is never evaluated above ``N``, where it turns singular at
     ``N + (N - 1)/(7.56 K)``.
     """
-    if f_v_norm <= 1.0:
-        if f_v_norm <= 0.0:
-            return -1.0
-        return (f_v_norm - 1.0) / (1.0 + k * f_v_norm)
-    if f_v_norm <= n:
-        return (f_v_norm - 1.0) / (n - 1.0 - ECC * k * (f_v_norm - n))
-    return 1.0 + (f_v_norm - n) / EXT_SLOPE
+    # Written with clamps and one choice of denominator instead of an if-chain (the same numbers):
+    # a loop over muscles that calls it then vectorizes. Below 0 the clamp gives (0 - 1)/1 = -1.
+    y = min(max(f_v_norm, 0.0), n)
+    den = 1.0 + k * y if y <= 1.0 else n - 1.0 - ECC * k * (y - n)
+    v = (y - 1.0) / den
+    return v if f_v_norm <= n else 1.0 + (f_v_norm - n) / EXT_SLOPE
 
 
 @kernel

@@ -110,7 +110,7 @@ def formulation_code(formulation: str) -> int:
 # --- kernels -----------------------------------------------------------------------------------
 
 
-@kernel
+@kernel(inline="always")
 def strain(p, i, l_mtu, l_ce):
     """Tendon strain ``(l_mtu - l_ce - l_slack) / l_slack`` (SPEC §1), dimensionless."""
     l_slack = p[P_L_SLACK, i]
@@ -155,7 +155,7 @@ def forces(p, i, form, l_mtu, l_ce, v_ce, a):
     return f_ce, f_par, f_buf, tension(p, i, l_mtu, l_ce)
 
 
-@kernel
+@kernel(inline="always")
 def v_ce_explicit(p, i, form, a, l_mtu, l_ce):
     """Fibre velocity [m/s] from the inverse force-velocity relation (SPEC §1, seed eq. 6).
 
@@ -163,18 +163,23 @@ def v_ce_explicit(p, i, form, a, l_mtu, l_ce):
     ``v = v_max l_opt f_V^-1(clamp((f_SE - f_PE) / (a f_L), 0, N))``. The denominator is floored
     at :data:`DEN_MIN` (a numerical guard; see there for the smallest safe ``a``).
     """
-    l_opt = p[P_L_OPT, i]
+    # Every parameter is read before the first branch: Numba's reference to ``p`` then ends in
+    # one block, where its refcount pair is pruned, and a loop over muscles calling this
+    # vectorizes (a pair left across a branch is an opaque call that stops the vectorizer).
+    eps = strain(p, i, l_mtu, l_ce)
+    l_opt, w, n, k = p[P_L_OPT, i], p[P_W, i], p[P_N, i], p[P_K, i]
+    c, eps_ref, eps_pe, eps_be = p[P_C, i], p[P_EPS_REF, i], p[P_EPS_PE, i], p[P_EPS_BE, i]
+    v_scale = p[P_V_MAX, i] * l_opt
     x = l_ce / l_opt
-    n = p[P_N, i]
-    fl = f_l(x, p[P_W, i], p[P_C, i])
-    fpe = f_pe(x, p[P_EPS_PE, i])
-    fse = f_se(strain(p, i, l_mtu, l_ce), p[P_EPS_REF, i])
+    fse = f_se(eps, eps_ref)
+    fpe = f_pe(x, eps_pe)
+    fl = f_l(x, w, c)
     if form == GH2010:
-        y = (fse + f_be(x, p[P_W, i], p[P_EPS_BE, i])) / max(a * fl + fpe, DEN_MIN)
+        y = (fse + f_be(x, w, eps_be)) / max(a * fl + fpe, DEN_MIN)
     else:
         y = (fse - fpe) / max(a * fl, DEN_MIN)
         y = min(max(y, 0.0), n)
-    return p[P_V_MAX, i] * l_opt * f_v_inv(y, n, p[P_K, i])
+    return v_scale * f_v_inv(y, n, k)
 
 
 @kernel
