@@ -2,7 +2,8 @@
 
 Scene: n identical copies (n = 1, 10, 100) of myotendon's ``hanging_mass`` model, side by side:
 a 20 kg body on a vertical slider hanging from the ceiling by one muscle (GH2010's GAS), 1 ms
-steps, MuJoCo's Euler integrator, constant excitation 0.3 from t = 0 with every muscle in
+steps, MuJoCo's Euler integrator, no slider limit (OpenSim's slider is not clamped either),
+constant excitation 0.3 from t = 0 with every muscle in
 static equilibrium at the start.
 
 Rows, per n:
@@ -58,16 +59,28 @@ SIZES = (1, 10, 100)
 U = 0.3
 
 
-def scene_xml(n: int, actuators: str) -> str:
+LEAN_FLAGS = 'contact="disable" constraint="disable" eulerdamp="disable"'
+"""MuJoCo ``<flag>`` settings of the lean scene: stages that have nothing to do here."""
+
+
+def scene_xml(n: int, actuators: str, lean: bool = True) -> str:
     """n copies of hanging_mass.xml side by side; ``actuators``: "" (ours, added by the
-    loader), "muscle" (MuJoCo's) or "bare" (plain tendon actuators)."""
+    loader), "muscle" (MuJoCo's) or "bare" (plain tendon actuators).
+
+    The slider has no range here, unlike the shipped model's +-0.2 m: OpenSim's slider
+    (opensim_scene.py) is not clamped (OpenSim's default), so this is the same scene; the masses
+    stay within 2 cm of the start, where a limit would never act anyway.
+
+    ``lean``: switch off the MuJoCo stages this scene has nothing for (``LEAN_FLAGS``: no geom
+    collides, there is no constraint, no joint has damping). The trajectory is bitwise the same
+    (checked by :func:`lean_is_identical`); the step is cheaper for every MuJoCo row alike."""
     bodies, tendons, acts = [], [], []
     for i in range(n):
         x = 0.3 * i
         bodies.append(
             f'<site name="origin{i}" pos="{x} 0 1"/>'
             f'<body name="mass{i}" pos="{x} 0 0.5">'
-            f'<joint name="lift{i}" type="slide" axis="0 0 1" range="-0.2 0.2"/>'
+            f'<joint name="lift{i}" type="slide" axis="0 0 1"/>'
             f'<geom type="sphere" size="0.05" mass="20" contype="0" conaffinity="0"/>'
             f'<site name="insertion{i}" pos="0 0 0.05"/></body>')
         tendons.append(f'<spatial name="lifter{i}"><site site="origin{i}"/>'
@@ -80,9 +93,25 @@ def scene_xml(n: int, actuators: str) -> str:
         elif actuators == "bare":
             acts.append(f'<general tendon="lifter{i}" gainprm="1" biasprm="0 0 0"/>')
     act = f"<actuator>{''.join(acts)}</actuator>" if acts else ""
+    flags = f"<flag {LEAN_FLAGS}/>" if lean else ""
     return (f'<mujoco model="hanging_masses_{n}"><compiler autolimits="true"/>'
-            f'<option timestep="0.001" integrator="Euler"/><worldbody>{"".join(bodies)}'
+            f'<option timestep="0.001" integrator="Euler">{flags}</option>'
+            f'<worldbody>{"".join(bodies)}'
             f'</worldbody><tendon>{"".join(tendons)}</tendon>{act}</mujoco>')
+
+
+def lean_is_identical(tmp: Path, n: int = 3) -> dict:
+    """Run ours 2 s on the scene with and without ``LEAN_FLAGS`` (excitation 0.3, then 0.8
+    from 1 s): the largest differences of slider position and tendon force (expected: 0)."""
+    runs = []
+    for lean in (False, True):
+        xml = tmp / f"identity_{lean}.xml"
+        xml.write_text(scene_xml(n, "", lean=lean))
+        model = mm.load(xml, muscles=muscle_table(n))
+        runs.append(model.simulate(2.0, lambda t: np.full(n, 0.3 + 0.5 * (t > 1.0)),
+                                   moment_arms=False))
+    return {"max_abs_dq_m": float(np.max(np.abs(runs[0].qpos - runs[1].qpos))),
+            "max_abs_df_se_N": float(np.max(np.abs(runs[0].muscles.f_se - runs[1].muscles.f_se)))}
 
 
 def muscle_table(n: int) -> dict:
@@ -174,15 +203,22 @@ def main(argv: list[str] | None = None) -> int:
             xml = Path(tmp) / f"masses{n}.xml"
             xml.write_text(scene_xml(n, ""))
             ours_model = mm.load(xml, muscles=muscle_table(n))
+            xml_full = Path(tmp) / f"masses{n}_full.xml"
+            xml_full.write_text(scene_xml(n, "", lean=False))
+            ours_full = mm.load(xml_full, muscles=muscle_table(n))
             m_muscle = mujoco.MjModel.from_xml_string(scene_xml(n, "muscle"))
+            m_muscle_full = mujoco.MjModel.from_xml_string(scene_xml(n, "muscle", lean=False))
             m_bare = mujoco.MjModel.from_xml_string(scene_xml(n, "bare"))
             times: dict[str, list[float]] = {k: [] for k in (
                 "mujoco_muscle", "mujoco_bare", "ours", "ours_recorded", "ours_python",
-                "opensim_euler", "opensim_default")}
+                "mujoco_muscle_all_stages", "ours_all_stages", "opensim_euler",
+                "opensim_default")}
             time_ours(ours_model, 100, recorded=False)  # compile or load the cache first
             for _ in range(args.repeats):
                 times["mujoco_muscle"].append(time_mj_step(m_muscle, n_steps, U))
                 times["ours"].append(time_ours(ours_model, n_steps, recorded=False))
+                times["mujoco_muscle_all_stages"].append(time_mj_step(m_muscle_full, n_steps, U))
+                times["ours_all_stages"].append(time_ours(ours_full, n_steps, recorded=False))
                 # plain actuators holding each mass's weight (20 kg x 9.81): nothing moves
                 times["mujoco_bare"].append(time_mj_step(m_bare, n_steps, -20.0 * 9.81))
                 times["ours_recorded"].append(
@@ -207,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
                     row[key] = {"per_step_us": float(np.median(values) * 1e6),
                                 "wall_per_sim_s_ms": float(np.median(values) * 1e6),
                                 "repeats_us": [v * 1e6 for v in values]}
+        identity = lean_is_identical(Path(tmp))
     # per step [us] x 1000 steps per simulated second / 1000 = [ms per simulated second]
     acc = accuracy(opensim_ok)
 
@@ -232,6 +269,18 @@ def main(argv: list[str] | None = None) -> int:
               f"{ours / mj:6.2f} {row['ours_recorded']['per_step_us']:9.2f} "
               f"{row['ours_python']['per_step_us']:9.1f} {ose:14.1f} "
               f"{ose / ours:9.1f} {osd:15.1f} {osd / ours:9.1f}")
+    print(f"lean scene: MuJoCo flags {LEAN_FLAGS} (stages with nothing to do here); the same "
+          f"trajectory as with every stage on: max |dq| = {identity['max_abs_dq_m']:.1e} m, "
+          f"max |dF_SE| = {identity['max_abs_df_se_N']:.1e} N")
+    print("with every MuJoCo stage on (MuJoCo's default flags):")
+    print(f"{'n':>4} {'MuJoCo muscle':>14} {'ours':>9} {'ratio':>6} {'x faster vs OpenSim Euler':>26}")
+    for n, row in rows.items():
+        ours_all = row["ours_all_stages"]["per_step_us"]
+        mj_all = row["mujoco_muscle_all_stages"]["per_step_us"]
+        ose = row.get("opensim_euler", {}).get("per_step_us", float("nan"))
+        summary[n].update({"ratio_ours_to_mujoco_muscle_all_stages": ours_all / mj_all,
+                           "speedup_vs_opensim_euler_all_stages": ose / ours_all})
+        print(f"{n:>4} {mj_all:14.2f} {ours_all:9.2f} {ours_all / mj_all:6.2f} {ose / ours_all:26.1f}")
     print("accuracy (n = 1, slider position every 10 ms over 1 s, vs a tight reference of the "
           "same engine):")
     for key, value in acc.items():
@@ -247,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         "scene": "n x hanging_mass (20 kg slider, GH2010 GAS muscle), dt 1 ms, u = 0.3",
         "repeats": args.repeats, "duration_s": args.duration,
         "opensim_duration_s": args.opensim_duration, "rows": rows, "summary": summary,
+        "lean_flags": LEAN_FLAGS, "lean_identity": identity,
         "accuracy": acc, "opensim_probe": probe if not opensim_ok else {"ok": True},
         "versions": {"myotendon": myotendon.__version__, "mujoco": mujoco.__version__,
                      "python": platform.python_version(), "machine": platform.machine(),
