@@ -151,7 +151,7 @@ def numba_bench(sc: Scenario, method: str, dt: float, scale: float = 1.0) -> Ben
     """``run_chunk`` over the protocol: one call per segment with a held ``u`` row, no recording."""
     code, p, decay = METHODS[method], sc.p, activation_decay(sc.p, dt)
     a, l_ce, v_ce, reset_state = _state(sc)
-    history = np.empty(sc.n)
+    history = np.empty((2, sc.n))
 
     def reset() -> None:
         reset_state()

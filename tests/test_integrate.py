@@ -159,7 +159,7 @@ def test_implicit_at_zero_activation_is_spec_limit(vas, dt):
         v_ce = np.zeros(1)
         l_mtu = np.array([m.l_slack + slack_fibre * m.l_opt])
         advance(vas.packed, 0, METHODS["implicit"], dt, decay, np.zeros(1), l_mtu, l_mtu, a, l_ce, v_ce,
-                np.zeros(1))
+                np.zeros((2, 1)))
         expected = max(l_mtu[0] - m.l_slack, l_ce0 * m.l_opt - m.v_max * m.l_opt * dt, (1 - m.w) * m.l_opt)
         assert l_ce[0] == pytest.approx(expected, rel=1e-14), (l_ce0, slack_fibre)
         assert v_ce[0] == pytest.approx((expected - l_ce0 * m.l_opt) / dt, rel=1e-9, abs=1e-12)
@@ -174,7 +174,7 @@ def test_advance_updates_state_in_place_and_only_its_muscles(gh2010):
     u = np.full(7, 0.01)
     u[3] = 1.0   # only VAS is excited
     decay = activation_decay(gh2010.packed, 1e-3)
-    advance(gh2010.packed, 0, METHODS["implicit"], 1e-3, decay, u, l_mtu, l_mtu, a, l_ce, v_ce, np.zeros(7))
+    advance(gh2010.packed, 0, METHODS["implicit"], 1e-3, decay, u, l_mtu, l_mtu, a, l_ce, v_ce, np.zeros((2, 7)))
     assert (id(a), id(l_ce), id(v_ce)) == ids
     assert a[3] == pytest.approx(1.0 - 0.99 * math.exp(-0.1), rel=1e-14)
     assert l_ce[3] < l_before[3] and v_ce[3] < 0
@@ -229,35 +229,47 @@ def test_bdf2_keeps_static_equilibrium_and_the_zero_activation_limit(vas):
     assert gap[1e-8] < 3e-5 and gap[1e-8] < 0.3 * gap[1e-6]
 
 
-def _fresh_euler_loop():
-    """``advance_euler`` in a new, uncached compiled function, so its optimized IR can be read."""
+def _fresh_loop(method: str):
+    """The loop over muscles of one method in a new, uncached compiled function (so that its
+    optimized IR can be read), called as ``steps(p, form, dt, decay, u, l_mtu, a, l_ce, v_ce,
+    history)``."""
     import numba
 
     from myotendon._jit import FASTMATH
-    from myotendon.integrate import advance_euler
+    from myotendon.integrate import advance_euler, advance_implicit, advance_rk4
 
-    @numba.njit(fastmath=set(FASTMATH), error_model="numpy")
-    def steps(p, form, dt, u, l_mtu, a, l_ce, v_ce):
-        advance_euler(p, form, dt, u, l_mtu, a, l_ce, v_ce)
+    jit = numba.njit(fastmath=set(FASTMATH), error_model="numpy")
+    if method == "euler":
+        return jit(lambda p, form, dt, decay, u, l_mtu, a, l_ce, v_ce, history:
+                   advance_euler(p, form, dt, u, l_mtu, a, l_ce, v_ce))
+    if method == "rk4":
+        return jit(lambda p, form, dt, decay, u, l_mtu, a, l_ce, v_ce, history:
+                   advance_rk4(p, form, dt, u, l_mtu, l_mtu, a, l_ce, v_ce))
+    return jit(lambda p, form, dt, decay, u, l_mtu, a, l_ce, v_ce, history:
+               advance_implicit(p, form, dt, decay, u, l_mtu, a, l_ce, v_ce, history))
 
-    return steps
 
-
-@pytest.mark.parametrize("form", sorted(FORMULATIONS))
-def test_explicit_loop_over_muscles_compiles_to_simd(gh2010, form):
-    # The explicit kernel's speed (benchmarks/kernel.py) rests on LLVM vectorizing its loop over
-    # muscles; a branchy curve or a reference to the parameter array held across a branch
-    # silently turns it back into scalar code, so the compiled IR is checked for vector division.
+@pytest.mark.parametrize(("method", "form"), [("euler", "gh2010"), ("euler", "geyer2003"),
+                                              ("rk4", "gh2010"), ("rk4", "geyer2003"),
+                                              ("implicit", "gh2010")])
+def test_loop_over_muscles_compiles_to_simd(gh2010, method, form):
+    # The kernels' speed (benchmarks/kernel.py) rests on LLVM vectorizing their loops over
+    # muscles; a branchy curve, a reference to the parameter array held across a branch or a
+    # float reduction silently turns them back into scalar code, so the compiled IR is checked
+    # for vector division.
     import re
 
-    steps = _fresh_euler_loop()
+    steps = _fresh_loop(method)
     n = len(gh2010)
     l_mtu = gh2010.l_opt + gh2010.l_slack
     a, v_ce = np.full(n, 0.5), np.zeros(n)
     l_ce = equilibrium(gh2010, l_mtu, a)
-    steps(gh2010.packed, FORMULATIONS[form], 1e-4, np.ones(n), l_mtu, a, l_ce, v_ce)
+    dt = 1e-4
+    history = start_history(METHODS[method], dt, l_ce, v_ce)
+    steps(gh2010.packed, FORMULATIONS[form], dt, activation_decay(gh2010.packed, dt), np.ones(n),
+          l_mtu, a, l_ce, v_ce, history)
     ir = steps.inspect_llvm(steps.signatures[0])
-    assert re.search(r"fdiv [a-z ]*<\d+ x double>", ir), "the Euler loop over muscles is not vectorized"
+    assert re.search(r"fdiv [a-z ]*<\d+ x double>", ir), f"the {method} loop is not vectorized"
     assert np.all(np.isfinite(v_ce)) and np.all(v_ce < 0.0)
 
 
@@ -277,3 +289,36 @@ def test_a_muscle_result_does_not_depend_on_its_neighbours(gh2010, method):
                          method=method, a0=0.05)
         assert np.array_equal(alone.f_se[:, 0], together.f_se[:, i])
         assert np.array_equal(alone.l_ce[:, 0], together.l_ce[:, i])
+
+
+def test_implicit_simd_pass_gives_the_scalar_solver_bits(gh2010):
+    # advance_implicit runs three Newton iterations for all muscles in a vectorized pass and
+    # finishes the rest with implicit_l_ce; a muscle's new length must not depend on which
+    # path it took, and must be the scalar solver's to the last bit
+    from myotendon.integrate import implicit_l_ce
+    from myotendon.params import MuscleSet
+
+    rng = np.random.default_rng(11)
+    base = list(gh2010)
+    ms = MuscleSet([m.replace(name=f"{m.name}{j}") for j in range(40) for m in base])
+    n, dt = len(ms), 1e-3
+    a0 = rng.choice([0.0, 1e-6, 0.01, 0.5, 1.0], n)
+    l_mtu = (ms.l_opt + ms.l_slack) * rng.uniform(0.9, 1.1, n)
+    u = rng.choice([0.0, 0.3, 1.0], n)
+    for form in FORMULATIONS.values():
+        l_ce = np.array([equilibrium(ms.select([nm]), l_mtu[i], a0[i])[0] for i, nm in enumerate(ms.names)]) \
+            if form == FORMULATIONS["gh2010"] else ms.l_opt * rng.uniform(0.8, 1.2, n)
+        v_ce = rng.uniform(-0.3, 0.3, n) * ms.l_opt * ms.v_max
+        code = METHODS["implicit"]
+        history = start_history(code, dt, l_ce, v_ce)
+        history[0] = v_ce + rng.uniform(-0.05, 0.05, n) * ms.l_opt * ms.v_max
+        decay = activation_decay(ms.packed, dt)
+        a, l, v, h = a0.copy(), l_ce.copy(), v_ce.copy(), history.copy()
+        l_new = l_mtu * (1.0 + rng.uniform(-0.01, 0.01, n))
+        advance(ms.packed, form, code, dt, decay, u, l_mtu, l_new, a, l, v, h)
+        for i in range(n):
+            guess = 2.0 * v_ce[i] - history[0, i]
+            expected = implicit_l_ce(ms.packed, i, form, dt, a[i], l_ce[i], guess, l_new[i])
+            assert l[i] == expected, (form, i)
+        assert np.array_equal(h[0], v_ce)
+        assert np.allclose(v, (l - l_ce) / dt, rtol=1e-14, atol=0.0)

@@ -1,12 +1,14 @@
 """The one Numba policy of the package.
 
 Every compiled kernel is decorated with :data:`kernel` at module scope, so caching, the error
-model and fast-math are decided here once. Of the fast-math flags only two are on: ``arcp``
-(a division by a parameter may become a multiplication by its reciprocal, computed once) and
-``contract`` (fused multiply-add). Both keep IEEE semantics for NaN and inf; the flags that let
-LLVM assume there are none (``nnan``, ``ninf``, and ``fast``, which implies them) stay off, since
-they would remove the guards that keep NaN and inf out of the results. Results stay bitwise
-deterministic on one machine.
+model and fast-math are decided here once. Of the fast-math flags only ``contract`` (fused
+multiply-add) is on. ``arcp`` (a division may become a multiplication by a reciprocal) was on
+and made the implicit kernel about 20 % faster, but whether LLVM uses a reciprocal depends on the
+code around an inlined kernel, so the same muscle step rounded differently in the compiled
+MuJoCo loop than in the Python one; a result that depends on how it was compiled is not worth
+that. The flags that let LLVM assume there is no NaN or inf (``nnan``, ``ninf``, and ``fast``,
+which implies them) stay off too: they would remove the guards that keep NaN and inf out of the
+results. Results are bitwise deterministic on one machine.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ def _drop_stale_caches(package: Path) -> None:
 
 _drop_stale_caches(Path(__file__).resolve().parent)
 
-FASTMATH = frozenset({"arcp", "contract"})
+FASTMATH = frozenset({"contract"})
 """The fast-math flags of every compiled function (see the module docstring)."""
 
 kernel = functools.partial(

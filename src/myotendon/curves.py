@@ -97,27 +97,26 @@ def f_v(v_norm: float, n: float, k: float) -> float:
     line :math:`N + 100 (v - 1)`. The slope jumps at ``v = 0`` (``1 + K`` against
     ``(N - 1)(1 + 7.56 K)``): that is the model.
     """
-    if v_norm < 0.0:
-        if v_norm <= -1.0:
-            return 0.0
-        return (1.0 + v_norm) / (1.0 - k * v_norm)
-    if v_norm <= 1.0:
-        return n + (n - 1.0) * (v_norm - 1.0) / (ECC * k * v_norm + 1.0)
-    return n + EXT_SLOPE * (v_norm - 1.0)
+    # Clamps and one division with the operands of the branch that applies, not an if-chain
+    # (the same numbers): loops over muscles calling this vectorize. At v = -1, (1 - 1)/... = 0.
+    v = min(max(v_norm, -1.0), 1.0)
+    shortening = v < 0.0
+    num = 1.0 + v if shortening else (n - 1.0) * (v - 1.0)
+    den = 1.0 - k * v if shortening else ECC * k * v + 1.0
+    f = (0.0 if shortening else n) + num / den
+    return f if v_norm <= 1.0 else n + EXT_SLOPE * (v_norm - 1.0)
 
 
 @kernel
 def df_v(v_norm: float, n: float, k: float) -> float:
     """Derivative of :func:`f_v` with respect to ``v_norm`` (the right derivative at 0)."""
-    if v_norm < 0.0:
-        if v_norm <= -1.0:
-            return 0.0
-        d = 1.0 - k * v_norm
-        return (1.0 + k) / (d * d)
-    if v_norm <= 1.0:
-        d = ECC * k * v_norm + 1.0
-        return (n - 1.0) * (1.0 + ECC * k) / (d * d)
-    return EXT_SLOPE
+    # branch-free like f_v
+    v = min(max(v_norm, -1.0), 1.0)
+    shortening = v < 0.0
+    d = 1.0 - k * v if shortening else ECC * k * v + 1.0
+    num = 1.0 + k if shortening else (n - 1.0) * (1.0 + ECC * k)
+    slope = num / (d * d)
+    return (slope if v_norm > -1.0 else 0.0) if v_norm <= 1.0 else EXT_SLOPE
 
 
 @kernel

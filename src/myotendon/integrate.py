@@ -39,12 +39,16 @@ from numpy.typing import NDArray
 from myotendon._jit import kernel
 from myotendon.activation import activation_rate, activation_step
 from myotendon.mtu import (
+    GEYER2003,
     GH2010,
     L_CE_MIN_NORM,
     STEP_R_TOL,
+    _X_TOL,
     balance_residual,
-    taut_length,
+    newton_iteration,
+    newton_start,
     solve_balance,
+    taut_length,
     v_ce_explicit,
 )
 from myotendon.params import P_L_OPT, P_TAU, P_TAU_DEACT, P_V_MAX
@@ -109,70 +113,152 @@ def advance_rk4(p, form, dt, u, l_mtu, l_mtu_new, a, l_ce, v_ce):
         v_ce[i] = v_ce_explicit(p, i, form, a_new, l_mtu_new[i], l_new)
 
 
-@kernel
-def implicit_l_ce(p, i, form, dt, a_new, l_ce, v_guess, l_mtu_new):
-    """Backward-Euler fibre length [m] at the end of a step (SPEC §4, §5).
+@kernel(inline="always")
+def implicit_bracket(p, i, form, dt, a_new, l_ce, l_mtu_new):
+    """Bracket of the backward-Euler fibre length (SPEC §4, §5): ``(lo, hi, inv_h, closed)``.
 
     The bracket is ``[l_ce - v_max l_opt dt, l_taut]``: at its low end the fibre shortens at
     ``v_max`` and ``f_V = 0``, so ``R >= 0``; ``l_taut`` is the length at which the tendon is slack
     and the buffer off, so ``R <= 0`` (``gh2010``). ``geyer2003`` clamps ``v_norm`` to ``[-1, 1]``
-    as its explicit relation does. The two closed cases (``R = 0`` at an end) are SPEC §5's
-    ``a = 0`` limits: shortening at ``v_max`` while slack, or just taut. ``v_guess`` [m/s]
-    starts Newton.
+    as its explicit relation does. ``closed`` is ``-1`` or ``1`` where the answer is ``lo`` or
+    ``hi`` itself, SPEC §5's ``a = 0`` limits (shortening at ``v_max`` while slack, or just taut),
+    and 0 where Newton must find it; ``inv_h = 1 / (v_max l_opt dt)``.
     """
+    if form == GH2010:
+        return _bracket_gh2010(p, i, dt, a_new, l_ce, l_mtu_new)
+    return _bracket_geyer2003(p, i, dt, a_new, l_ce, l_mtu_new)
+
+
+@kernel(inline="always")
+def _bracket_gh2010(p, i, dt, a_new, l_ce, l_mtu_new):
+    """:func:`implicit_bracket` for ``gh2010``."""
     l_opt = p[P_L_OPT, i]
     vl = p[P_V_MAX, i] * l_opt * dt
+    hi = taut_length(p, i, GH2010, l_mtu_new)
+    lo = l_ce - vl
+    closed = -1 if hi <= lo else (1 if (a_new == 0.0) & (hi <= l_opt) else 0)
+    return lo, hi, 1.0 / vl, closed
+
+
+@kernel(inline="always")
+def _bracket_geyer2003(p, i, dt, a_new, l_ce, l_mtu_new):
+    """:func:`implicit_bracket` for ``geyer2003``."""
+    vl = p[P_V_MAX, i] * p[P_L_OPT, i] * dt
     inv_h = 1.0 / vl
     lo = l_ce - vl
-    if form == GH2010:
-        hi = taut_length(p, i, form, l_mtu_new)
-        if hi <= lo:
-            return _floor(p, i, lo)
-        if a_new == 0.0 and hi <= l_opt:
-            return _floor(p, i, hi)
-    else:
-        hi = l_ce + vl
-        r_lo, _ = balance_residual(p, i, form, l_mtu_new, a_new, lo, l_ce, inv_h)
-        if r_lo <= 0.0:
-            return _floor(p, i, lo)
-        r_hi, _ = balance_residual(p, i, form, l_mtu_new, a_new, hi, l_ce, inv_h)
-        if r_hi > 0.0:
-            return _floor(p, i, hi)
+    hi = l_ce + vl
+    r_lo, _ = balance_residual(p, i, GEYER2003, l_mtu_new, a_new, lo, l_ce, inv_h)
+    r_hi, _ = balance_residual(p, i, GEYER2003, l_mtu_new, a_new, hi, l_ce, inv_h)
+    closed = -1 if r_lo <= 0.0 else (1 if r_hi > 0.0 else 0)
+    return lo, hi, inv_h, closed
+
+
+@kernel
+def implicit_l_ce(p, i, form, dt, a_new, l_ce, v_guess, l_mtu_new):
+    """Backward-Euler fibre length [m] at the end of a step (SPEC §4, §5), on the bracket of
+    :func:`implicit_bracket`; ``v_guess`` [m/s] starts Newton."""
+    lo, hi, inv_h, closed = implicit_bracket(p, i, form, dt, a_new, l_ce, l_mtu_new)
+    if closed != 0:
+        return _floor(p, i, lo if closed < 0 else hi)
     x, _, _ = solve_balance(p, i, form, l_mtu_new, a_new, l_ce, inv_h, lo, hi, l_ce + v_guess * dt,
                             STEP_R_TOL)
     return _floor(p, i, x)
 
 
+IMPLICIT_SIMD_ITERATIONS = 3
+"""Newton iterations :func:`advance_implicit` runs for every muscle at once (2.3 are needed on
+average in transients); a muscle not converged by then is finished by :func:`implicit_l_ce`."""
+
+
 @kernel(inline="always")
-def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, v_prev):
+def _implicit_newton_pass(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
+    """The first pass of :func:`advance_implicit` for ``gh2010`` (``form == GH2010``, a constant
+    here); returns the number of muscles left open."""
+    n_open = 0  # an integer: a float sum could not be vectorized without reassociation
+    for i in range(a.shape[0]):
+        a_new = activation_step(u[i], a[i], decay, i)
+        l_old = l_ce[i]
+        v_old = v_ce[i]
+        v_back = history[0, i]
+        l_mtu_i = l_mtu_new[i]
+        lo, hi, inv_h, closed = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
+        x_tol = _X_TOL * p[P_L_OPT, i]
+        x, dx_old = newton_start(lo, hi, l_old + (2.0 * v_old - v_back) * dt)
+        done = closed != 0
+        result = lo if closed < 0 else hi
+        # written out, not a loop: the vectorizer only takes innermost loops
+        ok, res, x, lo, hi, dx_old = newton_iteration(
+            p, i, form, l_mtu_i, a_new, l_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
+        result = result if done else res
+        done = done | ok
+        ok, res, x, lo, hi, dx_old = newton_iteration(
+            p, i, form, l_mtu_i, a_new, l_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
+        result = result if done else res
+        done = done | ok
+        ok, res, x, lo, hi, dx_old = newton_iteration(
+            p, i, form, l_mtu_i, a_new, l_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
+        result = result if done else res
+        done = done | ok
+        l_new = _floor(p, i, result)
+        # an open muscle keeps its state for the second pass (its activation is already new)
+        history[1, i] = 0.0 if done else 1.0
+        n_open += 0 if done else 1
+        a[i] = a_new
+        l_ce[i] = l_new if done else l_old
+        v_ce[i] = (l_new - l_old) / dt if done else v_old
+        history[0, i] = v_old if done else v_back
+    return n_open
+
+
+IMPLICIT_SIMD_ITERATIONS = 3
+"""Newton iterations the first pass of :func:`advance_implicit` runs for every muscle at once,
+written out there (2.3 are needed on average in transients); a muscle not converged by then is
+finished by :func:`implicit_l_ce`."""
+
+
+@kernel(inline="always")
+def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     """One implicit step of every muscle: exact activation, then backward Euler on ``l_ce``.
 
     ``decay`` holds the activation factors of :func:`myotendon.activation.activation_decay` at
-    this ``dt``. ``v_prev`` [m/s] is the velocity one step back: Newton starts from the linear
+    this ``dt``. ``history[0]`` [m/s] is the velocity one step back: Newton starts from the linear
     extrapolation ``2 v_ce - v_prev``, which in the step-excitation test saves a fifth of the
     balance evaluations (2.3 instead of 2.9 a step in transients); it is only a guess, the
-    bracket keeps every step safe.
+    bracket keeps every step safe. ``history[1]`` is scratch.
+
+    Two passes (``gh2010``): the first runs :data:`IMPLICIT_SIMD_ITERATIONS` Newton iterations
+    for every muscle in a loop LLVM vectorizes, with the :func:`myotendon.mtu.newton_iteration`
+    that :func:`myotendon.mtu.solve_balance` runs, so the lengths are the same bits
+    (``tests/test_integrate.py``); the second finishes the muscles still open
+    (``history[1] = 1``) with :func:`implicit_l_ce`. ``geyer2003``, whose bracket takes two more
+    balance evaluations, goes through the second pass alone.
     """
+    if form == GH2010:
+        if _implicit_newton_pass(p, GH2010, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history) == 0:
+            return
+    else:
+        for i in range(a.shape[0]):
+            a[i] = activation_step(u[i], a[i], decay, i)
+            history[1, i] = 1.0
     for i in range(a.shape[0]):
-        a_new = activation_step(u[i], a[i], decay, i)
-        v_guess = 2.0 * v_ce[i] - v_prev[i]
-        l_new = implicit_l_ce(p, i, form, dt, a_new, l_ce[i], v_guess, l_mtu_new[i])
-        v_prev[i] = v_ce[i]
-        v_ce[i] = (l_new - l_ce[i]) / dt
-        a[i] = a_new
-        l_ce[i] = l_new
+        if history[1, i] != 0.0:
+            v_guess = 2.0 * v_ce[i] - history[0, i]
+            l_new = implicit_l_ce(p, i, form, dt, a[i], l_ce[i], v_guess, l_mtu_new[i])
+            history[0, i] = v_ce[i]
+            v_ce[i] = (l_new - l_ce[i]) / dt
+            l_ce[i] = l_new
 
 
 @kernel(inline="always")
-def advance_bdf2(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, l_ce_prev):
-    """One BDF2 step of every muscle; ``l_ce_prev`` [m] is the fibre length one step back."""
+def advance_bdf2(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
+    """One BDF2 step of every muscle; ``history[0]`` [m] is the fibre length one step back."""
     dt_eff = 2.0 * dt / 3.0
     for i in range(a.shape[0]):
         a_new = activation_step(u[i], a[i], decay, i)
-        l_hat = (4.0 * l_ce[i] - l_ce_prev[i]) / 3.0
+        l_hat = (4.0 * l_ce[i] - history[0, i]) / 3.0
         l_new = implicit_l_ce(p, i, form, dt_eff, a_new, l_hat, v_ce[i], l_mtu_new[i])
         v_ce[i] = (l_new - l_hat) / dt_eff
-        l_ce_prev[i] = l_ce[i]
+        history[0, i] = l_ce[i]
         a[i] = a_new
         l_ce[i] = l_new
 
@@ -183,9 +269,10 @@ def advance(p, form, method, dt, decay, u, l_mtu, l_mtu_new, a, l_ce, v_ce, hist
 
     ``u`` is held over the step; ``l_mtu`` and ``l_mtu_new`` are the lengths [m] at its start
     and end; ``decay = activation_decay(p, dt)``. The state arrays are updated in place, and so
-    is ``history``, the one array of the past a method keeps (BDF2: the fibre length one step
-    back; implicit: the velocity one step back, for its Newton guess; unused by the explicit
-    methods): start it with :func:`start_history`.
+    is ``history``, the ``(2, n)`` array of the past a method keeps (row 0, BDF2: the fibre
+    length one step back; implicit: the velocity one step back, for its Newton guess; row 1: the
+    implicit step's scratch; unused by the explicit methods): start it with
+    :func:`start_history`.
 
     >>> import numpy as np
     >>> from myotendon.presets import geyer_herr_2010
@@ -214,9 +301,10 @@ def advance(p, form, method, dt, decay, u, l_mtu, l_mtu_new, a, l_ce, v_ce, hist
 
 def start_history(method: int, dt: float, l_ce: NDArray[np.float64],
                   v_ce: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The ``history`` array :func:`advance` starts from: for BDF2 the fibre length one step
-    back, ``l_ce - v_ce dt``; for the others the velocity one step back, taken equal to
-    ``v_ce`` (a state at rest has been at rest)."""
-    if method == BDF2:
-        return np.asarray(l_ce - v_ce * dt, dtype=np.float64)
-    return np.array(v_ce, dtype=np.float64)
+    """The ``history`` array :func:`advance` starts from, shape ``(2, n)``: row 0 for BDF2 the
+    fibre length one step back, ``l_ce - v_ce dt``, for the others the velocity one step back,
+    taken equal to ``v_ce`` (a state at rest has been at rest); row 1 is the implicit step's
+    scratch."""
+    history = np.zeros((2, np.shape(l_ce)[0]))
+    history[0] = l_ce - v_ce * dt if method == BDF2 else v_ce
+    return history

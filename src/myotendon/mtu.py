@@ -124,14 +124,14 @@ def tension(p, i, l_mtu, l_ce):
     return p[P_F_MAX, i] * f_se(strain(p, i, l_mtu, l_ce), p[P_EPS_REF, i])
 
 
-@kernel
+@kernel(inline="always")
 def taut_length(p, i, form, l_mtu):
     """Longest fibre [m] at which the balance can still pull: beyond it the tendon is slack and
     (``gh2010``) the buffer is off, so ``R <= 0``. The upper end of every bracket (SPEC §5)."""
+    # parameters first, before the branch (see v_ce_explicit)
     x_slack = l_mtu - p[P_L_SLACK, i]
-    if form == GH2010:
-        return max(x_slack, (1.0 - p[P_W, i]) * p[P_L_OPT, i])
-    return x_slack
+    x_buffer = (1.0 - p[P_W, i]) * p[P_L_OPT, i]
+    return max(x_slack, x_buffer) if form == GH2010 else x_slack
 
 
 @kernel
@@ -182,7 +182,7 @@ def v_ce_explicit(p, i, form, a, l_mtu, l_ce):
     return v_scale * f_v_inv(y, n, k)
 
 
-@kernel
+@kernel(inline="always")
 def balance_residual(p, i, form, l_mtu, a, l_ce, l_ce_old, inv_h):
     """Force balance ``R`` (units of F_max) at fibre length ``l_ce`` and its derivative [1/m].
 
@@ -191,67 +191,89 @@ def balance_residual(p, i, form, l_mtu, a, l_ce, l_ce_old, inv_h):
     ``gh2010``: ``R = f_SE + f_BE - f_V (a f_L + f_PE)``; ``geyer2003``:
     ``R = f_SE - f_V a f_L - f_PE``. ``R`` falls as ``l_ce`` grows wherever the model is regular.
     """
-    l_opt = p[P_L_OPT, i]
-    l_slack = p[P_L_SLACK, i]
-    w = p[P_W, i]
+    # parameters first, before any branch (see v_ce_explicit: it keeps loops vectorizable)
+    eps = strain(p, i, l_mtu, l_ce)
+    l_opt, l_slack, w, c = p[P_L_OPT, i], p[P_L_SLACK, i], p[P_W, i], p[P_C, i]
+    n, k, eps_ref = p[P_N, i], p[P_K, i], p[P_EPS_REF, i]
+    eps_pe, eps_be = p[P_EPS_PE, i], p[P_EPS_BE, i]
     x = l_ce / l_opt
     v = (l_ce - l_ce_old) * inv_h
-    eps = strain(p, i, l_mtu, l_ce)
-    fl = f_l(x, w, p[P_C, i])
-    dfl = fl * dlog_f_l(x, w, p[P_C, i])
-    fv = f_v(v, p[P_N, i], p[P_K, i])
-    dfv = df_v(v, p[P_N, i], p[P_K, i]) * inv_h
-    fpe = f_pe(x, p[P_EPS_PE, i])
-    dfpe = df_pe(x, p[P_EPS_PE, i])
-    r = f_se(eps, p[P_EPS_REF, i])
-    dr = -df_se(eps, p[P_EPS_REF, i]) / l_slack
+    fl = f_l(x, w, c)
+    dfl = fl * dlog_f_l(x, w, c)
+    fv = f_v(v, n, k)
+    dfv = df_v(v, n, k) * inv_h
+    fpe = f_pe(x, eps_pe)
+    dfpe = df_pe(x, eps_pe)
+    r = f_se(eps, eps_ref)
+    dr = -df_se(eps, eps_ref) / l_slack
     if form == GH2010:
         g = a * fl + fpe
-        r += f_be(x, w, p[P_EPS_BE, i]) - fv * g
-        dr += df_be(x, w, p[P_EPS_BE, i]) / l_opt - dfv * g - fv * (a * dfl + dfpe) / l_opt
+        r += f_be(x, w, eps_be) - fv * g
+        dr += df_be(x, w, eps_be) / l_opt - dfv * g - fv * (a * dfl + dfpe) / l_opt
     else:
         r -= fv * a * fl + fpe
         dr -= dfv * a * fl + (fv * a * dfl + dfpe) / l_opt
     return r, dr
 
 
+@kernel(inline="always")
+def newton_start(lo, hi, x0):
+    """First iterate and step bound of :func:`newton_iteration`: ``x0`` if strictly inside the
+    bracket ``(lo, hi)``, else its middle; the previous step taken as the bracket's width."""
+    x = x0 if lo < x0 < hi else 0.5 * (lo + hi)
+    return x, hi - lo
+
+
+@kernel(inline="always")
+def newton_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, x, lo, hi, dx_old):
+    """One safeguarded Newton iteration for ``R(l_ce) = 0`` on ``R(lo) > 0 >= R(hi)``.
+
+    Returns ``(done, result, x, lo, hi, dx_old)``: the residual at ``x`` narrows the bracket;
+    ``x`` is the answer when ``|R| <= r_tol`` with a Newton step below ``x_tol`` [m], ``hi`` when
+    the bracket is narrower than ``x_tol``, the Newton point when its step is below ``x_tol``;
+    otherwise the next iterate is the Newton point, or the bracket's middle where that leaves the
+    bracket or shrinks it too slowly. Written with selects rather than early returns, so that a
+    fixed number of iterations over many muscles vectorizes (:func:`myotendon.integrate.
+    advance_implicit`) and :func:`solve_balance` runs the very same arithmetic.
+    """
+    r, dr = balance_residual(p, i, form, l_mtu, a, x, l_ce_old, inv_h)
+    up = r > 0.0
+    lo = x if up else lo
+    hi = hi if up else x
+    falling = dr < 0.0
+    # a small residual alone is not enough where R is nearly flat (tiny a, slack tendon):
+    # the Newton step it implies must be small too
+    small_r = falling & (abs(r) <= r_tol) & (abs(r) <= -dr * x_tol)
+    narrow = hi - lo <= x_tol
+    x_newton = x - r / dr if falling else lo - 1.0
+    step = abs(x_newton - x)
+    newton_ok = (lo < x_newton) & (x_newton < hi) & (step <= 0.5 * dx_old)
+    # a Newton step this small leaves a residual far below any r_tol's purpose
+    small_step = newton_ok & (step <= x_tol)
+    result = x if small_r else (hi if narrow else x_newton)
+    x_next = x_newton if newton_ok else 0.5 * (lo + hi)
+    return small_r | narrow | small_step, result, x_next, lo, hi, abs(x_next - x)
+
+
 @kernel
 def solve_balance(p, i, form, l_mtu, a, l_ce_old, inv_h, lo, hi, x0, r_tol):
     """Safeguarded Newton for ``R(l_ce) = 0`` on a bracket with ``R(lo) > 0 >= R(hi)``.
 
-    Converged when ``|R| <= r_tol`` (F_max units) or the Newton step falls below ``_X_TOL``.
+    Converged when ``|R| <= r_tol`` (F_max units) or the Newton step falls below ``_X_TOL``
+    (see :func:`newton_iteration`, of which this runs up to ``_MAX_IT``).
 
     Newton steps that leave the bracket or shrink it too slowly are replaced by bisection, so
     it always converges; of several roots it finds the one at the lowest sign change when the
     residual is flat (``R = 0`` on an interval only happens at ``a = 0``, and there the lowest
     point is the limit of small ``a``, SPEC §5). Returns ``(l_ce, iterations, status)``.
     """
-    x = x0
-    if not (lo < x < hi):
-        x = 0.5 * (lo + hi)
-    dx_old = hi - lo
+    x, dx_old = newton_start(lo, hi, x0)
     x_tol = _X_TOL * p[P_L_OPT, i]
     for it in range(1, _MAX_IT + 1):
-        r, dr = balance_residual(p, i, form, l_mtu, a, x, l_ce_old, inv_h)
-        if r > 0.0:
-            lo = x
-        else:
-            hi = x
-        # a small residual alone is not enough where R is nearly flat (tiny a, slack tendon):
-        # the Newton step it implies must be small too
-        if dr < 0.0 and abs(r) <= r_tol and abs(r) <= -dr * x_tol:
-            return x, it, EQ_OK
-        if hi - lo <= x_tol:
-            return hi, it, EQ_OK
-        x_new = x - r / dr if dr < 0.0 else lo - 1.0
-        if lo < x_new < hi and abs(x_new - x) <= 0.5 * dx_old:
-            if abs(x_new - x) <= x_tol:
-                # a Newton step this small leaves a residual far below any r_tol's purpose
-                return x_new, it, EQ_OK
-        else:
-            x_new = 0.5 * (lo + hi)
-        dx_old = abs(x_new - x)
-        x = x_new
+        done, result, x, lo, hi, dx_old = newton_iteration(
+            p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, x, lo, hi, dx_old)
+        if done:
+            return result, it, EQ_OK
     return x, _MAX_IT, EQ_MAX_ITER
 
 
