@@ -165,11 +165,6 @@ def implicit_l_ce(p, i, form, dt, a_new, l_ce, v_guess, l_mtu_new):
     return _floor(p, i, x)
 
 
-IMPLICIT_SIMD_ITERATIONS = 3
-"""Newton iterations :func:`advance_implicit` runs for every muscle at once (2.3 are needed on
-average in transients); a muscle not converged by then is finished by :func:`implicit_l_ce`."""
-
-
 @kernel(inline="always")
 def _implicit_newton_pass(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     """The first pass of :func:`advance_implicit` for ``gh2010`` (``form == GH2010``, a constant
@@ -216,6 +211,11 @@ written out there (2.3 are needed on average in transients); a muscle not conver
 finished by :func:`implicit_l_ce`."""
 
 
+IMPLICIT_SIMD_MIN_MUSCLES = 4
+"""Fewer muscles than this skip the SIMD pass of :func:`advance_implicit`: they fill no vector,
+and the scalar solver, which stops as soon as a muscle converges, is faster for them."""
+
+
 @kernel(inline="always")
 def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     """One implicit step of every muscle: exact activation, then backward Euler on ``l_ce``.
@@ -231,9 +231,10 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     that :func:`myotendon.mtu.solve_balance` runs, so the lengths are the same bits
     (``tests/test_integrate.py``); the second finishes the muscles still open
     (``history[1] = 1``) with :func:`implicit_l_ce`. ``geyer2003``, whose bracket takes two more
-    balance evaluations, goes through the second pass alone.
+    balance evaluations, and sets of fewer than :data:`IMPLICIT_SIMD_MIN_MUSCLES` go through the
+    second pass alone.
     """
-    if form == GH2010:
+    if form == GH2010 and a.shape[0] >= IMPLICIT_SIMD_MIN_MUSCLES:
         if _implicit_newton_pass(p, GH2010, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history) == 0:
             return
     else:

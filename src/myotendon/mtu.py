@@ -163,9 +163,12 @@ def v_ce_explicit(p, i, form, a, l_mtu, l_ce):
     ``v = v_max l_opt f_V^-1(clamp((f_SE - f_PE) / (a f_L), 0, N))``. The denominator is floored
     at :data:`DEN_MIN` (a numerical guard; see there for the smallest safe ``a``).
     """
-    # Every parameter is read before the first branch: Numba's reference to ``p`` then ends in
-    # one block, where its refcount pair is pruned, and a loop over muscles calling this
-    # vectorizes (a pair left across a branch is an opaque call that stops the vectorizer).
+    # Every parameter is read first, before any branch or call of a kernel that is not inlined
+    # (its error check is a branch too): Numba's reference to ``p`` in this inlined function then
+    # starts and ends in one block, where its refcount pair is pruned early enough for a loop
+    # over muscles calling this to vectorize; a pair left across a branch stays in the loop as
+    # two opaque calls, and the loop stays scalar. The same rule holds for every kernel inlined
+    # into a loop over muscles.
     eps = strain(p, i, l_mtu, l_ce)
     l_opt, w, n, k = p[P_L_OPT, i], p[P_W, i], p[P_N, i], p[P_K, i]
     c, eps_ref, eps_pe, eps_be = p[P_C, i], p[P_EPS_REF, i], p[P_EPS_PE, i], p[P_EPS_BE, i]
