@@ -77,8 +77,9 @@ def f_l(l_ce_norm: float, w: float, c: float) -> float:
 @kernel
 def dlog_f_l(l_ce_norm: float, w: float, c: float) -> float:
     """Logarithmic derivative ``f_L' / f_L = 3 c x |x| / w`` with ``x = (l - 1)/w`` (no ``exp``)."""
-    x = (l_ce_norm - 1.0) / w
-    return 3.0 * c * x * abs(x) / w
+    inv_w = 1.0 / w  # one division, shared by Newton's iterations (see df_se)
+    x = (l_ce_norm - 1.0) * inv_w
+    return 3.0 * c * x * abs(x) * inv_w
 
 
 @kernel
@@ -161,7 +162,10 @@ def df_se(strain: float, eps_ref: float) -> float:
     """Derivative of :func:`f_se` with respect to the strain."""
     if strain <= 0.0:
         return 0.0
-    return 2.0 * strain / (eps_ref * eps_ref)
+    # a reciprocal of the parameter, not a division by it: the same reciprocal in each of the
+    # Newton iterations of a step is computed once (LLVM shares it), a division would be redone
+    inv = 1.0 / eps_ref
+    return 2.0 * strain * inv * inv
 
 
 @kernel
@@ -182,7 +186,8 @@ def df_pe(l_ce_norm: float, eps_pe: float) -> float:
     """Derivative of :func:`f_pe` with respect to ``l_ce_norm``."""
     if l_ce_norm <= 1.0:
         return 0.0
-    return 2.0 * (l_ce_norm - 1.0) / (eps_pe * eps_pe)
+    inv = 1.0 / eps_pe  # see df_se
+    return 2.0 * (l_ce_norm - 1.0) * inv * inv
 
 
 @kernel
@@ -205,7 +210,8 @@ def df_be(l_ce_norm: float, w: float, eps_be: float) -> float:
     x = l_ce_norm - (1.0 - w)
     if x >= 0.0:
         return 0.0
-    return 2.0 * x / (eps_be * eps_be)
+    inv = 1.0 / eps_be  # see df_se
+    return 2.0 * x * inv * inv
 
 
 # --- broadcasting ufuncs over the same kernels -------------------------------------------------

@@ -200,6 +200,7 @@ def balance_residual(p, i, form, l_mtu, a, l_ce, l_ce_old, inv_h):
     n, k, eps_ref = p[P_N, i], p[P_K, i], p[P_EPS_REF, i]
     eps_pe, eps_be = p[P_EPS_PE, i], p[P_EPS_BE, i]
     x = l_ce / l_opt
+    inv_l_opt, inv_l_slack = 1.0 / l_opt, 1.0 / l_slack  # see curves.df_se
     v = (l_ce - l_ce_old) * inv_h
     fl = f_l(x, w, c)
     dfl = fl * dlog_f_l(x, w, c)
@@ -208,14 +209,14 @@ def balance_residual(p, i, form, l_mtu, a, l_ce, l_ce_old, inv_h):
     fpe = f_pe(x, eps_pe)
     dfpe = df_pe(x, eps_pe)
     r = f_se(eps, eps_ref)
-    dr = -df_se(eps, eps_ref) / l_slack
+    dr = -df_se(eps, eps_ref) * inv_l_slack
     if form == GH2010:
         g = a * fl + fpe
         r += f_be(x, w, eps_be) - fv * g
-        dr += df_be(x, w, eps_be) / l_opt - dfv * g - fv * (a * dfl + dfpe) / l_opt
+        dr += df_be(x, w, eps_be) * inv_l_opt - dfv * g - fv * (a * dfl + dfpe) * inv_l_opt
     else:
         r -= fv * a * fl + fpe
-        dr -= dfv * a * fl + (fv * a * dfl + dfpe) / l_opt
+        dr -= dfv * a * fl + (fv * a * dfl + dfpe) * inv_l_opt
     return r, dr
 
 
