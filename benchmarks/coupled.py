@@ -69,7 +69,7 @@ def scene_xml(n: int, actuators: str, lean: bool = True) -> str:
 
     The slider has no range here, unlike the shipped model's +-0.2 m: OpenSim's slider
     (opensim_scene.py) is not clamped (OpenSim's default), so this is the same scene; the masses
-    stay within 2 cm of the start, where a limit would never act anyway.
+    move a few cm in these runs, where the old range would never act anyway.
 
     ``lean``: switch off the MuJoCo stages this scene has nothing for (``LEAN_FLAGS``: no geom
     collides, there is no constraint, no joint has damping). The trajectory is bitwise the same
@@ -100,18 +100,28 @@ def scene_xml(n: int, actuators: str, lean: bool = True) -> str:
             f'</worldbody><tendon>{"".join(tendons)}</tendon>{act}</mujoco>')
 
 
-def lean_is_identical(tmp: Path, n: int = 3) -> dict:
-    """Run ours 2 s on the scene with and without ``LEAN_FLAGS`` (excitation 0.3, then 0.8
-    from 1 s): the largest differences of slider position and tendon force (expected: 0)."""
-    runs = []
+def lean_is_identical(tmp: Path, n: int = 5) -> dict:
+    """Run 2 s with and without ``LEAN_FLAGS`` (excitation 0.3, then 0.8 from 1 s): ours (n
+    muscles, enough for the implicit step's SIMD pass) and MuJoCo's own muscles; the largest
+    differences of slider position and of our tendon force (expected: 0)."""
+    runs, mj_runs = [], []
     for lean in (False, True):
         xml = tmp / f"identity_{lean}.xml"
         xml.write_text(scene_xml(n, "", lean=lean))
         model = mm.load(xml, muscles=muscle_table(n))
         runs.append(model.simulate(2.0, lambda t: np.full(n, 0.3 + 0.5 * (t > 1.0)),
                                    moment_arms=False))
+        m = mujoco.MjModel.from_xml_string(scene_xml(n, "muscle", lean=lean))
+        d = mujoco.MjData(m)
+        q = []
+        for k in range(2000):
+            d.ctrl[:] = 0.3 + 0.5 * (k * 1e-3 > 1.0)
+            mujoco.mj_step(m, d)
+            q.append(d.qpos.copy())
+        mj_runs.append(np.array(q))
     return {"max_abs_dq_m": float(np.max(np.abs(runs[0].qpos - runs[1].qpos))),
-            "max_abs_df_se_N": float(np.max(np.abs(runs[0].muscles.f_se - runs[1].muscles.f_se)))}
+            "max_abs_df_se_N": float(np.max(np.abs(runs[0].muscles.f_se - runs[1].muscles.f_se))),
+            "mujoco_muscle_max_abs_dq_m": float(np.max(np.abs(mj_runs[0] - mj_runs[1])))}
 
 
 def muscle_table(n: int) -> dict:
@@ -214,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
                 "mujoco_muscle_all_stages", "ours_all_stages", "opensim_euler",
                 "opensim_default")}
             time_ours(ours_model, 100, recorded=False)  # compile or load the cache first
+            time_ours(ours_full, 100, recorded=False)
             for _ in range(args.repeats):
                 times["mujoco_muscle"].append(time_mj_step(m_muscle, n_steps, U))
                 times["ours"].append(time_ours(ours_model, n_steps, recorded=False))
@@ -271,7 +282,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{ose / ours:9.1f} {osd:15.1f} {osd / ours:9.1f}")
     print(f"lean scene: MuJoCo flags {LEAN_FLAGS} (stages with nothing to do here); the same "
           f"trajectory as with every stage on: max |dq| = {identity['max_abs_dq_m']:.1e} m, "
-          f"max |dF_SE| = {identity['max_abs_df_se_N']:.1e} N")
+          f"max |dF_SE| = {identity['max_abs_df_se_N']:.1e} N (ours); max |dq| = "
+          f"{identity['mujoco_muscle_max_abs_dq_m']:.1e} m (MuJoCo's muscle)")
     print("with every MuJoCo stage on (MuJoCo's default flags):")
     print(f"{'n':>4} {'MuJoCo muscle':>14} {'ours':>9} {'ratio':>6} {'x faster vs OpenSim Euler':>26}")
     for n, row in rows.items():

@@ -2,13 +2,18 @@
 
 Every compiled kernel is decorated with :data:`kernel` at module scope, so caching, the error
 model and fast-math are decided here once. Of the fast-math flags only ``contract`` (fused
-multiply-add) is on. ``arcp`` (a division may become a multiplication by a reciprocal) was on
-and made the implicit kernel about 20 % faster, but whether LLVM uses a reciprocal depends on the
-code around an inlined kernel, so the same muscle step rounded differently in the compiled
-MuJoCo loop than in the Python one; a result that depends on how it was compiled is not worth
-that. The flags that let LLVM assume there is no NaN or inf (``nnan``, ``ninf``, and ``fast``,
-which implies them) stay off too: they would remove the guards that keep NaN and inf out of the
-results. Results are bitwise deterministic on one machine.
+multiply-add) is on. ``arcp`` (a division may become a multiplication by a reciprocal) was on,
+but whether LLVM uses a reciprocal depends on the code around an inlined kernel, and the same
+muscle step rounded differently in the compiled MuJoCo loop than in the Python one; the kernels
+now write the reciprocals they want (see :func:`myotendon.curves.df_se`). The flags that let LLVM
+assume there is no NaN or inf (``nnan``, ``ninf``, and ``fast``, which implies them) stay off
+too: they would remove the guards that keep NaN and inf out of the results.
+
+Results are bitwise the same from run to run on one machine. Fusion can still differ with the
+context a kernel is inlined into (a scalar call of ``df_v`` and the same call inside a loop may
+differ in the last bit), so equality across contexts is tested where it matters rather than
+assumed: the compiled and Python MuJoCo loops, a muscle alone and among others, the SIMD and the
+scalar implicit solver.
 """
 
 from __future__ import annotations
@@ -56,6 +61,6 @@ kernel = functools.partial(
 """Decorator for scalar and loop kernels (``numba.njit`` with the package's policy)."""
 
 ufunc = functools.partial(numba.vectorize, cache=True, nopython=True, fastmath=set(FASTMATH))
-"""Decorator for the broadcasting NumPy ufuncs built from scalar kernels. The same fast-math
-flags as :data:`kernel`: an inlined kernel is compiled with its caller's flags, so a ufunc
-without them would round differently (no fused multiply-add) from the kernel it wraps."""
+"""Decorator for the broadcasting NumPy ufuncs built from scalar kernels, with the fast-math
+flags of :data:`kernel`: an inlined kernel is compiled with its caller's flags, and without
+fused multiply-add a ufunc would round unlike the kernel it wraps."""

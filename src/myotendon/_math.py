@@ -9,14 +9,14 @@ that single call kept every loop over muscles scalar. :func:`exp` here is plain 
 Method (Cody & Waite 1980; the same scheme as fdlibm's ``e_exp.c``): write
 ``x = k ln 2 + r`` with integer ``k = round(x / ln 2)`` and ``|r| <= ln 2 / 2``, using ``ln 2``
 split in two parts so that ``r`` is exact to about 2^-60; then ``exp(x) = 2^k exp(r)``, with
-``exp(r)`` from its Taylor polynomial of degree 13 (truncation error below 4e-18 relative)
+``exp(r)`` from its Taylor polynomial of degree 13 (truncation error below 6e-18 relative)
 evaluated by Estrin's scheme, and ``2^k`` built from the bits of the exponent field. ``2^k`` is
 applied as two factors, so ``k`` down to -1075 (subnormal results) and up to 1024 (overflow to
 ``inf``) come out right.
 
 Accuracy: within 2 ulp of the C library's result over the normal range and within one step of
-it in the subnormal range (tested against :func:`math.exp` in ``tests/test_math.py``);
-``exp(0) == 1`` exactly; ``-inf`` -> 0, ``inf`` -> ``inf``, NaN -> NaN.
+it in the subnormal range (tested against NumPy's and :func:`math.exp` in
+``tests/test_math.py``); ``exp(0) == 1`` exactly; ``-inf`` -> 0, ``inf`` -> ``inf``, NaN -> NaN.
 
 References
 ----------

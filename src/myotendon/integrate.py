@@ -205,12 +205,6 @@ def _implicit_newton_pass(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, histo
     return n_open
 
 
-IMPLICIT_SIMD_ITERATIONS = 3
-"""Newton iterations the first pass of :func:`advance_implicit` runs for every muscle at once,
-written out there (2.3 are needed on average in transients); a muscle not converged by then is
-finished by :func:`implicit_l_ce`."""
-
-
 IMPLICIT_SIMD_MIN_MUSCLES = 4
 """Fewer muscles than this skip the SIMD pass of :func:`advance_implicit`: they fill no vector,
 and the scalar solver, which stops as soon as a muscle converges, is faster for them."""
@@ -226,8 +220,8 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     balance evaluations (2.3 instead of 2.9 a step in transients); it is only a guess, the
     bracket keeps every step safe. ``history[1]`` is scratch.
 
-    Two passes (``gh2010``): the first runs :data:`IMPLICIT_SIMD_ITERATIONS` Newton iterations
-    for every muscle in a loop LLVM vectorizes, with the :func:`myotendon.mtu.newton_iteration`
+    Two passes (``gh2010``): the first runs three Newton iterations (2.3 are needed on average
+    in transients) for every muscle in a loop LLVM vectorizes, with the :func:`myotendon.mtu.newton_iteration`
     that :func:`myotendon.mtu.solve_balance` runs, so the lengths are the same bits
     (``tests/test_integrate.py``); the second finishes the muscles still open
     (``history[1] = 1``) with :func:`implicit_l_ce`. ``geyer2003``, whose bracket takes two more
