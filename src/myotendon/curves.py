@@ -99,7 +99,8 @@ def f_v(v_norm: float, n: float, k: float) -> float:
     ``(N - 1)(1 + 7.56 K)``): that is the model.
     """
     # Clamps and one division with the operands of the branch that applies, not an if-chain
-    # (the same numbers): loops over muscles calling this vectorize. At v = -1, (1 - 1)/... = 0.
+    # (the same numbers, up to where a fused multiply-add rounds): loops over muscles calling
+    # this vectorize. At v = -1, (1 - 1)/... = 0.
     v = min(max(v_norm, -1.0), 1.0)
     shortening = v < 0.0
     num = 1.0 + v if shortening else (n - 1.0) * (v - 1.0)
@@ -129,8 +130,9 @@ def f_v_inv(f_v_norm: float, n: float, k: float) -> float:
     The closed eccentric form is never evaluated above ``N``, where it turns singular at
     ``N + (N - 1)/(7.56 K)``.
     """
-    # Written with clamps and one choice of denominator instead of an if-chain (the same numbers):
-    # a loop over muscles that calls it then vectorizes. Below 0 the clamp gives (0 - 1)/1 = -1.
+    # Written with clamps and one choice of denominator instead of an if-chain (the same numbers,
+    # up to fused multiply-add rounding): a loop over muscles that calls it then vectorizes.
+    # Below 0 the clamp gives (0 - 1)/1 = -1.
     y = min(max(f_v_norm, 0.0), n)
     den = 1.0 + k * y if y <= 1.0 else n - 1.0 - ECC * k * (y - n)
     v = (y - 1.0) / den
