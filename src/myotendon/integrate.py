@@ -166,6 +166,15 @@ def implicit_l_ce(p, i, form, dt, a_new, l_ce, v_guess, l_mtu_new):
 
 
 @kernel(inline="always")
+def _open_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, x_tol, done, result, x, lo, hi, dx_old):
+    """:func:`myotendon.mtu.newton_iteration` at the implicit step's tolerance for a muscle of
+    the SIMD pass; one already ``done`` keeps its ``result`` (the others' are computed anyway)."""
+    ok, res, x, lo, hi, dx_old = newton_iteration(
+        p, i, form, l_mtu, a, l_ce_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
+    return done | ok, result if done else res, x, lo, hi, dx_old
+
+
+@kernel(inline="always")
 def _implicit_newton_pass(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     """The first pass of :func:`advance_implicit` for ``gh2010`` (``form == GH2010``, a constant
     here); returns the number of muscles left open."""
@@ -182,18 +191,12 @@ def _implicit_newton_pass(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, histo
         done = closed != 0
         result = lo if closed < 0 else hi
         # written out, not a loop: the vectorizer only takes innermost loops
-        ok, res, x, lo, hi, dx_old = newton_iteration(
-            p, i, form, l_mtu_i, a_new, l_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
-        result = result if done else res
-        done = done | ok
-        ok, res, x, lo, hi, dx_old = newton_iteration(
-            p, i, form, l_mtu_i, a_new, l_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
-        result = result if done else res
-        done = done | ok
-        ok, res, x, lo, hi, dx_old = newton_iteration(
-            p, i, form, l_mtu_i, a_new, l_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
-        result = result if done else res
-        done = done | ok
+        done, result, x, lo, hi, dx_old = _open_iteration(
+            p, i, form, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
+        done, result, x, lo, hi, dx_old = _open_iteration(
+            p, i, form, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
+        done, result, x, lo, hi, dx_old = _open_iteration(
+            p, i, form, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
         l_new = _floor(p, i, result)
         # an open muscle keeps its state for the second pass (its activation is already new)
         history[1, i] = 0.0 if done else 1.0
