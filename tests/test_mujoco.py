@@ -310,20 +310,6 @@ def test_simulate_argument_errors(arm, kwargs, match):
         arm.simulate(args.pop("duration"), args.pop("excitation"), **args)
 
 
-def test_a_non_finite_muscle_state_is_named_with_muscle_field_time_and_value():
-    # the safety net after the run (never expected to fire inside the documented domain)
-    from myotendon.errors import MyotendonError
-    from myotendon.mujoco.model import _check_finite
-
-    t = np.arange(4) * 0.01
-    rec = {name: np.ones((4, 2)) for name in ("a", "l_ce", "v_ce")}
-    _check_finite(("A", "B"), t, rec)
-    rec["a"][3, 0] = np.inf
-    rec["l_ce"][2:, 1] = np.nan  # the earliest, though a later field
-    with pytest.raises(MyotendonError, match=r"muscle 'B': l_ce became nan by t=0.02 s; reduce dt"):
-        _check_finite(("A", "B"), t, rec)
-
-
 def test_dt_changes_only_the_simulation_copy(mass):
     res = mass.simulate(0.01, 0.3, dt=0.0005)
     assert res.meta["dt"] == 0.0005 and len(res.t) == 21

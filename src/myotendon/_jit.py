@@ -64,3 +64,29 @@ ufunc = functools.partial(numba.vectorize, cache=True, nopython=True, fastmath=s
 """Decorator for the broadcasting NumPy ufuncs built from scalar kernels, with the fast-math
 flags of :data:`kernel`: an inlined kernel is compiled with its caller's flags, and without
 fused multiply-add a ufunc would round unlike the kernel it wraps."""
+
+STAGE_OPTIONS = {"cache": True, "nogil": True, "fastmath": set(FASTMATH), "error_model": "numpy"}
+"""``jit_options`` of the type-dispatched stage implementations (see :func:`select`)."""
+
+
+def select(registry: dict, kind, role: str):
+    """The implementation registered for ``kind``'s NamedTuple class, for an ``@overload``.
+
+    A *seam* of a compiled loop is a stub function overloaded once: its implementation is
+    picked at compile time from the class of its first argument, so a loop compiles only the
+    kinds it is called with, new kinds plug in by registering a function (no edit of the
+    loop), and the loop stays cacheable (a NamedTuple class pickles by name; a dispatcher
+    passed as an argument or caught in a closure does not). ``registry`` maps classes to
+    plain Python functions with the stub's parameters.
+
+    Caveat: Numba's cache of a loop follows the loop's own file and the package's sources (see
+    :func:`_drop_stale_caches`); a kind registered from outside the package whose code changes
+    needs ``NUMBA_CACHE_DIR`` cleared, or ``cache=False``-compiled loops.
+    """
+    from numba import types
+
+    cls = getattr(kind, "instance_class", None) if isinstance(kind, types.BaseNamedTuple) else None
+    if cls in registry:
+        return registry[cls]
+    known = ", ".join(sorted(c.__name__ for c in registry)) or "none"
+    raise numba.core.errors.TypingError(f"no {role} implementation for {kind}; known: {known}")

@@ -33,11 +33,15 @@ keeps LLVM's inlining whole, and on this machine it made the Euler loop as fast 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable, NamedTuple
+
 import numpy as np
+from numba.extending import overload
 from numpy.typing import NDArray
 
-from myotendon._jit import kernel
-from myotendon.activation import activation_rate, activation_step
+from myotendon._jit import STAGE_OPTIONS, kernel, select
+from myotendon.activation import activation_decay, activation_rate, activation_step
 from myotendon.mtu import (
     GEYER2003,
     GH2010,
@@ -306,3 +310,115 @@ def start_history(method: int, dt: float, l_ce: NDArray[np.float64],
     history = np.zeros((2, np.shape(l_ce)[0]))
     history[0] = l_ce - v_ce * dt if method == BDF2 else v_ce
     return history
+
+
+# --- methods as kinds: a time loop compiles only the method it runs ---------------------------
+
+
+class Euler(NamedTuple):
+    """Explicit Euler (see the module docstring): ``dt`` [s]."""
+
+    dt: float
+
+
+class Rk4(NamedTuple):
+    """Classic RK4 on ``(a, l_ce)``: ``dt`` [s]."""
+
+    dt: float
+
+
+class Implicit(NamedTuple):
+    """Backward Euler with exact activation: ``dt`` [s], ``decay`` the
+    :func:`~myotendon.activation.activation_decay` factors at ``dt``."""
+
+    dt: float
+    decay: NDArray[np.float64]
+
+
+class Bdf2(NamedTuple):
+    """Second-order backward differentiation: ``dt`` [s], ``decay`` as :class:`Implicit`'s."""
+
+    dt: float
+    decay: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """What a time loop needs to know of a method: how to build its kind and its history.
+
+    ``history(dt, l_ce, v_ce)`` gives the method's memory of the past before the first step
+    (the array :func:`step_muscles` updates); ``explicit`` methods are singular at ``a = 0``.
+
+    >>> spec = SPECS["implicit"]
+    >>> spec.history(1e-3, np.array([0.1]), np.array([0.0])).shape
+    (2, 1)
+    """
+
+    name: str
+    code: int
+    explicit: bool
+    build: Callable[[NDArray[np.float64], float], NamedTuple]
+    history: Callable[[float, NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+
+    def kind(self, p: NDArray[np.float64], dt: float) -> NamedTuple:
+        """The method's kind for parameters ``p`` at step ``dt`` [s]."""
+        return self.build(p, dt)
+
+
+def _no_history(dt: float, l_ce: NDArray[np.float64], v_ce: NDArray[np.float64]):
+    return np.zeros((0, np.shape(l_ce)[0]))
+
+
+def _implicit_history(dt: float, l_ce: NDArray[np.float64], v_ce: NDArray[np.float64]):
+    return start_history(IMPLICIT, dt, l_ce, v_ce)
+
+
+def _bdf2_history(dt: float, l_ce: NDArray[np.float64], v_ce: NDArray[np.float64]):
+    return start_history(BDF2, dt, l_ce, v_ce)[:1].copy()
+
+
+SPECS: dict[str, MethodSpec] = {
+    "euler": MethodSpec("euler", EULER, True, lambda p, dt: Euler(float(dt)), _no_history),
+    "rk4": MethodSpec("rk4", RK4, True, lambda p, dt: Rk4(float(dt)), _no_history),
+    "implicit": MethodSpec("implicit", IMPLICIT, False,
+                           lambda p, dt: Implicit(float(dt), activation_decay(p, dt)),
+                           _implicit_history),
+    "bdf2": MethodSpec("bdf2", BDF2, False,
+                       lambda p, dt: Bdf2(float(dt), activation_decay(p, dt)), _bdf2_history),
+}
+"""The methods a time loop can step (SciPy's ``"reference"`` has no step function)."""
+
+
+def step_muscles(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    """One step of every muscle by ``method``, a kind of :data:`SPECS` (compiled code only).
+
+    The same step as :func:`advance`, chosen by the kind's type when the caller is compiled,
+    so the caller contains that method alone. ``history`` starts as ``SPECS[name].history``.
+    """
+    raise TypeError("step_muscles runs inside compiled code; from Python use advance()")
+
+
+def _step_euler(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    advance_euler(p, form, method.dt, u, l_mtu_new, a, l_ce, v_ce)
+
+
+def _step_rk4(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    advance_rk4(p, form, method.dt, u, l_mtu, l_mtu_new, a, l_ce, v_ce)
+
+
+def _step_implicit(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    advance_implicit(p, form, method.dt, method.decay, u, l_mtu_new, a, l_ce, v_ce, history)
+
+
+def _step_bdf2(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    advance_bdf2(p, form, method.dt, method.decay, u, l_mtu_new, a, l_ce, v_ce, history)
+
+
+STEPS: dict[type, Callable] = {Euler: _step_euler, Rk4: _step_rk4, Implicit: _step_implicit,
+                               Bdf2: _step_bdf2}
+"""Kind -> implementation of :func:`step_muscles` (a new method registers here)."""
+
+
+@overload(step_muscles, inline="always", jit_options=STAGE_OPTIONS)
+def _step_muscles(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    return select(STEPS, method, "muscle method")

@@ -22,10 +22,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel
-from myotendon.activation import activation_decay
 from myotendon.checks import column, count, positive
 from myotendon.errors import ParameterError, bad
-from myotendon.integrate import METHODS, advance, start_history
+from myotendon.integrate import METHODS, SPECS, step_muscles
 from myotendon.mtu import (
     EXPLICIT_A_MIN,
     equilibrium,
@@ -45,9 +44,12 @@ CHUNK_ELEMENTS = 1 << 21
 
 
 @kernel
-def run_chunk(p, form, method, dt, decay, l_mtu_in, u_in, a, l_ce, v_ce, n_steps, k0, every,
+def run_chunk(p, form, method, l_mtu_in, u_in, a, l_ce, v_ce, n_steps, k0, every,
               rec_a, rec_l_ce, rec_v_ce, history):
     """Advance all muscles ``n_steps`` steps in place and record every ``every``-th state.
+
+    ``method`` is a kind of :data:`myotendon.integrate.SPECS` (it carries ``dt``), so this loop
+    is compiled for that method alone.
 
     ``l_mtu_in`` has 1 row (held) or ``n_steps + 1`` rows (the step times of this chunk);
     ``u_in`` has 1 row or at least ``n_steps`` rows, row ``k`` held over step ``k``. ``k0`` is
@@ -70,7 +72,7 @@ def run_chunk(p, form, method, dt, decay, l_mtu_in, u_in, a, l_ce, v_ce, n_steps
             u_k = u_row if const_u else u_in[k]
             l0 = l_row if const_l else l_mtu_in[k]
             l1 = l_row if const_l else l_mtu_in[k + 1]
-        advance(p, form, method, dt, decay, u_k, l0, l1, a, l_ce, v_ce, history)
+        step_muscles(method, p, form, u_k, l0, l1, a, l_ce, v_ce, history)
         countdown -= 1
         if countdown == 0:
             countdown = every
@@ -95,8 +97,11 @@ class InputSignal:
     """
 
     def __init__(self, name: str, value: Signal, n: int, n_steps: int, dt: float,
-                 check: Callable[[str, NDArray[np.float64]], NDArray[np.float64]]):
-        self.name, self.n, self.dt, self.check = name, n, dt, check
+                 check: Callable[[str, NDArray[np.float64]], NDArray[np.float64]],
+                 offset: int = 0):
+        # a callable is evaluated at t = (offset + k) dt: a run continued from step `offset`
+        # asks for the same times as one that never stopped
+        self.name, self.n, self.dt, self.check, self.offset = name, n, dt, check, offset
         self.func = value if callable(value) else None
         self.const: NDArray[np.float64] | None = None
         self.table: NDArray[np.float64] | None = None
@@ -127,12 +132,13 @@ class InputSignal:
             return self.table[k_start:k_stop]
         out = np.empty((k_stop - k_start, self.n))
         for r, k in enumerate(range(k_start, k_stop)):
-            t = k * self.dt
+            t = (k + self.offset) * self.dt
             try:
                 out[r] = np.broadcast_to(np.asarray(self.func(t), dtype=np.float64), (self.n,))
             except (TypeError, ValueError) as e:
                 raise ParameterError(f"{self.name}(t={t!r}) must give a number or shape ({self.n},): {e}") from None
-        return self.check(f"{self.name}(t={k_start * self.dt!r}..{(k_stop - 1) * self.dt!r})", out)
+        t0, t1 = (k_start + self.offset) * self.dt, (k_stop - 1 + self.offset) * self.dt
+        return self.check(f"{self.name}(t={t0!r}..{t1!r})", out)
 
     def at(self, k: int) -> NDArray[np.float64]:
         return self.rows(k, k + 1)[0]
@@ -228,11 +234,11 @@ def simulate(
             _store(ms, form, out, r0, part, _rows_at(l_sig, ks), _rows_at(u_sig, ks))
         return Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta)
 
-    code = METHODS[method]
-    explicit = method in ("euler", "rk4")
+    spec = SPECS[method]
+    explicit = spec.explicit
     warned = explicit and a.min() < EXPLICIT_A_MIN and _warn_low_activation(method, float(a.min()))
-    decay = activation_decay(ms.packed, dt)
-    history = start_history(code, dt, l_ce, v_ce)
+    kind = spec.kind(ms.packed, dt)
+    history = spec.history(dt, l_ce, v_ce)
     chunk = max(1, CHUNK_ELEMENTS // n)
     chunk = max(every, chunk - chunk % every)
     bar = progress_bar(progress, n_steps)
@@ -246,7 +252,7 @@ def simulate(
         u_rows = u_sig.rows(k0, k1)
         if explicit and not warned and u_rows.min() < EXPLICIT_A_MIN:
             warned = _warn_low_activation(method, float(u_rows.min()))
-        got = run_chunk(ms.packed, form, code, dt, decay, l_rows, u_rows, a, l_ce, v_ce, m, k0, every,
+        got = run_chunk(ms.packed, form, kind, l_rows, u_rows, a, l_ce, v_ce, m, k0, every,
                         rec["a"], rec["l_ce"], rec["v_ce"], history)
         assert got == n_rec_chunk
         _check_finite(ms, a, l_ce, v_ce, k1 * dt)

@@ -1,10 +1,11 @@
 """Excitation sources for the coupled simulation (DESIGN "Layers": control, above mujoco).
 
-A controller here implements :class:`myotendon.mujoco.controllers.Controller`: it is called with
-the current :class:`~myotendon.mujoco.controllers.ModelState` every ``period`` seconds and
-returns the excitations, held until the next call.
+Controllers here implement :class:`myotendon.mujoco.controllers.CompiledController`: they run
+inside the compiled loop as its control stage (:mod:`myotendon.mujoco.stages`), with their
+memory (delay lines, held outputs) in arrays that a snapshot carries over.
 
-- :class:`LengthFeedback` (:mod:`myotendon.control.reflex`): a stretch reflex.
+- :class:`LengthFeedback` (:mod:`myotendon.control.reflex`): a stretch reflex with a sensor delay;
+- :mod:`myotendon.control.delay`: delay lines, exact in samples.
 
 >>> import myotendon.mujoco as mm
 >>> from myotendon.control import LengthFeedback

@@ -6,7 +6,12 @@ without Python per step. Closed loop is a :class:`Controller`: an object called 
 current :class:`ModelState` every ``period`` seconds, whose output is held until the next
 call (the compiled loop runs the steps in between; ``period=None`` calls it every step).
 
-Only the interface lives in this layer; concrete controllers (reflexes, patterns) are the
+A :class:`CompiledController` runs inside the compiled loop instead, as the control stage of
+:mod:`myotendon.mujoco.stages`: it hands the loop a kind (a ``NamedTuple`` of its gains and
+its state, such as delay lines) whose implementation is registered in
+:data:`myotendon.mujoco.stages.CONTROLLERS`, so no Python runs per step at any period.
+
+Only the interfaces live in this layer; concrete controllers (reflexes, patterns) are the
 control layer above it, :mod:`myotendon.control` (e.g. :class:`myotendon.control.LengthFeedback`).
 
 >>> class Constant(Controller):
@@ -26,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from myotendon.params import MuscleSet
 
-__all__ = ["Controller", "ModelState"]
+__all__ = ["CompiledController", "ControlContext", "Controller", "ModelState"]
 
 
 @dataclass(frozen=True)
@@ -73,3 +78,39 @@ class Controller(abc.ABC):
     @abc.abstractmethod
     def __call__(self, state: ModelState) -> ArrayLike:
         """Excitations for the coming ``period``."""
+
+
+@dataclass(frozen=True)
+class ControlContext:
+    """What a :class:`CompiledController` is built for: the muscles, the step ``dt`` [s], and
+    the model's names (muscles, joints, dofs)."""
+
+    muscles: MuscleSet
+    dt: float
+    names: tuple[str, ...]
+    joint_names: tuple[str, ...]
+    dof_names: tuple[str, ...]
+
+
+class CompiledController(abc.ABC):
+    """Closed-loop excitation computed inside the compiled loop (no Python per step).
+
+    Implementer contract:
+
+    1. :meth:`kind` returns a fresh ``NamedTuple`` holding the controller's constants and its
+       state arrays (delay lines, held outputs), built for a :class:`ControlContext`; a function
+       ``f(ctrl, k, engine, muscles, state) -> n_clamped`` registered for its class in
+       :data:`myotendon.mujoco.stages.CONTROLLERS` writes the excitations ``state.u`` held over
+       step ``k``, clamped to [0, 1], and returns how many it had to clamp.
+    2. :meth:`prime` fills the kind's state from the state at the start (delay lines hold the
+       starting values); it runs once, before the first step.
+    3. The state arrays are the whole memory of the controller: a run resumed from a snapshot
+       copies them and continues bitwise as if it had never stopped.
+    """
+
+    @abc.abstractmethod
+    def kind(self, context: ControlContext):
+        """The compiled controller's ``NamedTuple``."""
+
+    def prime(self, kind, state, context: ControlContext) -> None:
+        """Fill ``kind``'s memory from the muscle state at the start (default: nothing)."""

@@ -26,13 +26,17 @@ memory of the predicted length (the implicit step uses only the end length), so 
 not accumulate beyond first order. MuJoCo's RK4 integrator cannot be split this way (MuJoCo's
 documentation: "the RK4 solver does not work with mj_step1/2") and is refused by the loader.
 
-Two loops do the same thing: :func:`run_chunk`, compiled with Numba, calls ``mj_step1`` and
-``mj_step2`` through :mod:`myotendon.mujoco._capi` and touches MjData only through its NumPy
-views (no Python per step); :func:`run_chunk_python` is the plain Python reference, calling
-``mujoco.mj_step1``/``mj_step2`` and the same kernels from Python. The tests check that both give
-bitwise the same trajectory.
+The step runs as the named stages of :mod:`myotendon.mujoco.stages` (paths, control, muscles,
+forces on the body, other applied forces, termination), over the structures defined there.
 
-Recording: row ``r`` holds the state at step ``k = r * every`` (``t = k dt``): joint positions
+Two loops do the same thing: :func:`run_steps`, compiled with Numba, calls ``mj_step1`` and
+``mj_step2`` through :mod:`myotendon.mujoco._capi` and touches MjData only through its NumPy
+views (no Python per step); :func:`run_steps_python` is the plain Python reference, calling
+``mujoco.mj_step1``/``mj_step2`` from Python and each stage through a compiled wrapper. The
+tests check that both give bitwise the same trajectory.
+
+Recording: a row holds the state at a step ``k`` that is a multiple of ``every`` (``t = k dt``;
+``Recorder.step`` keeps ``k``), and the state at which a termination condition ended the run: joint positions
 and velocities, tendon lengths from MuJoCo, moment arms ``-dL/dq`` (from MuJoCo's sparse
 ``ten_J``), the muscle state ``(a, l_ce, v_ce)``, the length ``l_mtu`` the muscle state was
 solved at (``L_{k-1} + V_{k-1} dt``; at ``k = 0`` MuJoCo's length at the initial pose) and the
@@ -45,143 +49,196 @@ import mujoco
 import numpy as np
 
 from myotendon._jit import kernel
-from myotendon.integrate import advance
-from myotendon.mtu import tension
+from myotendon.integrate import step_muscles
 from myotendon.mujoco._capi import mj_step, mj_step1, mj_step2
+from myotendon.mujoco.stages import (
+    C_CLAMPED,
+    C_INFO,
+    C_ROW,
+    C_STATUS,
+    C_STEP,
+    C_TERM_STEP,
+    DIVERGED,
+    QMAX,
+    RUNNING,
+    TERMINATED,
+    WARNED,
+    apply_forces,
+    apply_tension,
+    check_termination,
+    control,
+    record_paths,
+    sense_paths,
+)
 
-__all__ = [
-    "apply_tension",
-    "mj_step_n",
-    "predict_lengths",
-    "record_row",
-    "run_chunk",
-    "run_chunk_python",
-]
+__all__ = ["mj_step_n", "run_steps", "run_steps_python"]
+
+
+@kernel(inline="always")
+def engine_failure(engine):
+    """``(status, info)`` after a MuJoCo stage: a warning MuJoCo raised since the chunk began
+    (``info`` its ``mjtWarning`` index), a non-finite or huge body state (``info`` ``-1``), or
+    ``(RUNNING, 0)``."""
+    for w in range(engine.warning.shape[0]):
+        if engine.warning[w] != engine.warning_base[w]:
+            return WARNED, w
+    for j in range(engine.qpos.shape[0]):
+        if not abs(engine.qpos[j]) <= QMAX:
+            return DIVERGED, -1
+    for j in range(engine.qvel.shape[0]):
+        if not abs(engine.qvel[j]) <= QMAX:
+            return DIVERGED, -1
+    return RUNNING, 0
+
+
+@kernel(inline="always")
+def record_row(rec, paths, engine, state, row, k):
+    """Stage: copy the state at step ``k`` into row ``row`` of the record."""
+    rec.step[row] = k
+    for j in range(engine.qpos.shape[0]):
+        rec.qpos[row, j] = engine.qpos[j]
+    for j in range(engine.qvel.shape[0]):
+        rec.qvel[row, j] = engine.qvel[j]
+    for i in range(state.a.shape[0]):
+        rec.u[row, i] = state.u[i]
+        rec.a[row, i] = state.a[i]
+        rec.l_ce[row, i] = state.l_ce[i]
+        rec.v_ce[row, i] = state.v_ce[i]
+        rec.l_mtu[row, i] = state.l_mtu[i]
+    record_paths(paths, engine, rec, row)
+
+
+@kernel(inline="always")
+def _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
+    """Stages 1-4 at step ``k`` (``mj_step1`` done): checks, termination, control, record.
+    Returns False when the run stops here."""
+    status, info = engine_failure(engine)
+    if status != RUNNING:
+        counters[C_STATUS] = status
+        counters[C_INFO] = info
+        counters[C_TERM_STEP] = k
+        return False
+    cond = check_termination(term, engine, k)
+    counters[C_CLAMPED] += control(ctrl, k, engine, muscles, state)
+    if cond >= 0 or k % rec.every == 0:
+        row = counters[C_ROW]
+        if row < rec.step.shape[0]:
+            record_row(rec, paths, engine, state, row, k)
+            counters[C_ROW] = row + 1
+    if cond >= 0:
+        counters[C_STATUS] = TERMINATED
+        counters[C_INFO] = cond
+        counters[C_TERM_STEP] = k
+        return False
+    return True
+
+
+@kernel(inline="always")
+def _muscle_step(engine, paths, muscles, state, forces, counters, k, dt):
+    """Stages 5-8 at step ``k``: paths, muscles, forces on the body, other applied forces.
+    Returns False when a tension diverged (nothing is applied then)."""
+    sense_paths(paths, engine, dt, state.l_now, state.l_mtu)
+    step_muscles(muscles.method, muscles.p, muscles.form, state.u, state.l_now, state.l_mtu,
+                 state.a, state.l_ce, state.v_ce, state.history)
+    for j in range(engine.qfrc_applied.shape[0]):
+        engine.qfrc_applied[j] = 0.0
+    bad = apply_tension(paths, engine, muscles.p, state.l_mtu, state.l_ce)
+    if bad >= 0:
+        counters[C_STATUS] = DIVERGED
+        counters[C_INFO] = bad
+        counters[C_TERM_STEP] = k + 1
+        return False
+    apply_forces(forces, engine, k)
+    return True
 
 
 @kernel
-def predict_lengths(ten_id, ten_length, ten_velocity, dt, l_now, l_new):
-    """``l_now = L_k`` and ``l_new = L_k + V_k dt`` [m] for each muscle's tendon ``ten_id``."""
-    for i in range(ten_id.shape[0]):
-        t = ten_id[i]
-        l_now[i] = ten_length[t]
-        l_new[i] = ten_length[t] + ten_velocity[t] * dt
+def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, n_steps, dt,
+              final):
+    """Run ``n_steps`` steps of the coupled loop from step ``counters[C_STEP]`` (the stages of
+    :mod:`myotendon.mujoco.stages`), stopping early when ``counters[C_STATUS]`` turns non-zero.
 
-
-@kernel
-def apply_tension(p, act_id, l_new, l_ce, ctrl):
-    """``ctrl[act_id[i]] = -F_SE`` of muscle ``i`` at length ``l_new`` and fibre ``l_ce``
-    (:func:`myotendon.mtu.tension`)."""
-    for i in range(act_id.shape[0]):
-        ctrl[act_id[i]] = -tension(p, i, l_new[i], l_ce[i])
-
-
-@kernel
-def record_row(row, ten_id, qpos, qvel, ten_length, ten_J, rownnz, rowadr, colind, u, a, l_ce,
-               v_ce, l_used, rec_qpos, rec_qvel, rec_ten, rec_arm, rec_u, rec_a, rec_l_ce,
-               rec_v_ce, rec_l_mtu):
-    """Copy the current state into row ``row`` of the record arrays.
-
-    ``rec_arm`` with 0 rows records no moment arms; otherwise row ``row`` gets ``-ten_J`` of
-    each muscle's tendon, densified from MuJoCo's sparse layout (``rownnz``, ``rowadr``,
-    ``colind`` of the model).
+    ``engine``, ``paths``, ``muscles``, ``state``, ``ctrl``, ``forces``, ``term`` and ``rec``
+    are the structures and kinds of :mod:`myotendon.mujoco.stages`; ``dt`` [s] is MuJoCo's
+    step. With ``final`` the state after the last step is made current (``mj_step1``), checked,
+    and recorded if its step is a multiple of ``rec.every`` (its excitation: the last one).
     """
-    for j in range(qpos.shape[0]):
-        rec_qpos[row, j] = qpos[j]
-    for j in range(qvel.shape[0]):
-        rec_qvel[row, j] = qvel[j]
-    for i in range(ten_id.shape[0]):
-        t = ten_id[i]
-        rec_ten[row, i] = ten_length[t]
-        rec_u[row, i] = u[i]
-        rec_a[row, i] = a[i]
-        rec_l_ce[row, i] = l_ce[i]
-        rec_v_ce[row, i] = v_ce[i]
-        rec_l_mtu[row, i] = l_used[i]
-    if rec_arm.shape[0] > 0:
-        for i in range(ten_id.shape[0]):
-            t = ten_id[i]
-            for j in range(rec_arm.shape[2]):
-                rec_arm[row, i, j] = 0.0
-            for k in range(rownnz[t]):
-                adr = rowadr[t] + k
-                rec_arm[row, i, colind[adr]] = -ten_J[adr]
-
-
-@kernel
-def run_chunk(m_ptr, d_ptr, p, form, method, dt, decay, ten_id, act_id,
-              qpos, qvel, ctrl, ten_length, ten_velocity, ten_J, rownnz, rowadr, colind,
-              u_in, a, l_ce, v_ce, history, l_used, l_now, k0, n_steps, every, final, row,
-              rec_qpos, rec_qvel, rec_ten, rec_arm, rec_u, rec_a, rec_l_ce, rec_v_ce, rec_l_mtu):
-    """Run steps ``k0 .. k0 + n_steps - 1`` of the coupled loop (scheme in the module docstring).
-
-    ``m_ptr``, ``d_ptr`` are ``MjModel._address`` and ``MjData._address``; ``qpos`` ... ``ten_J``
-    are that MjData's arrays (views on its memory) and ``rownnz``, ``rowadr``, ``colind`` the
-    model's ``ten_J_*`` sparsity arrays. ``u_in`` has 1 row (held) or ``n_steps`` rows, row ``k``
-    held over step ``k0 + k``. ``a``, ``l_ce``, ``v_ce``, ``history`` (the method's memory of the
-    past, see :func:`myotendon.integrate.advance`) and ``l_used`` (the length each muscle was last solved at) are
-    the muscle state, updated in place; ``l_now`` is scratch. States at
-    steps that are multiples of ``every`` go to the record arrays from row ``row`` on; with
-    ``final`` the state at step ``k0 + n_steps`` is computed (``mj_step1``) and recorded too if
-    it is a multiple of ``every``. Returns the next free row.
-    """
-    const_u = u_in.shape[0] == 1
-    # a held excitation is one row view for the whole chunk (a view per step costs a refcount pair)
-    u_held = u_in[0]
-    for k in range(n_steps):
-        u_k = u_held if const_u else u_in[k]
-        mj_step1(m_ptr, d_ptr)
-        if (k0 + k) % every == 0:
-            record_row(row, ten_id, qpos, qvel, ten_length, ten_J, rownnz, rowadr, colind,
-                       u_k, a, l_ce, v_ce, l_used, rec_qpos, rec_qvel, rec_ten, rec_arm,
-                       rec_u, rec_a, rec_l_ce, rec_v_ce, rec_l_mtu)
-            row += 1
-        predict_lengths(ten_id, ten_length, ten_velocity, dt, l_now, l_used)
-        advance(p, form, method, dt, decay, u_k, l_now, l_used, a, l_ce, v_ce, history)
-        apply_tension(p, act_id, l_used, l_ce, ctrl)
-        mj_step2(m_ptr, d_ptr)
+    for _ in range(n_steps):
+        k = counters[C_STEP]
+        mj_step1(engine.m_ptr, engine.d_ptr)
+        if not _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
+            return
+        if not _muscle_step(engine, paths, muscles, state, forces, counters, k, dt):
+            return
+        mj_step2(engine.m_ptr, engine.d_ptr)
+        counters[C_STEP] = k + 1
     if final:
-        mj_step1(m_ptr, d_ptr)
-        if (k0 + n_steps) % every == 0:
-            record_row(row, ten_id, qpos, qvel, ten_length, ten_J, rownnz, rowadr, colind,
-                       u_in[u_in.shape[0] - 1], a, l_ce, v_ce, l_used, rec_qpos, rec_qvel,
-                       rec_ten, rec_arm, rec_u, rec_a, rec_l_ce, rec_v_ce, rec_l_mtu)
-            row += 1
-    return row
+        _finish(engine, paths, muscles, state, ctrl, term, rec, counters)
 
 
-def run_chunk_python(m: mujoco.MjModel, d: mujoco.MjData, p, form, method, dt, decay, ten_id,
-                     act_id, u_in, a, l_ce, v_ce, history, l_used, l_now, k0, n_steps, every,
-                     final, row, rec_qpos, rec_qvel, rec_ten, rec_arm, rec_u, rec_a, rec_l_ce, rec_v_ce,
-                     rec_l_mtu) -> int:
-    """The same loop as :func:`run_chunk`, stepped from Python (the reference implementation).
+@kernel(inline="always")
+def _finish(engine, paths, muscles, state, ctrl, term, rec, counters):
+    mj_step1(engine.m_ptr, engine.d_ptr)
+    _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters)
 
-    Takes the ``MjModel`` and ``MjData`` themselves instead of their addresses and arrays.
-    """
-    const_u = u_in.shape[0] == 1
-    rownnz, rowadr, colind = m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind
 
-    def record(r: int, u_row: np.ndarray) -> None:
-        record_row(r, ten_id, d.qpos, d.qvel, d.ten_length, d.ten_J, rownnz, rowadr, colind,
-                   u_row, a, l_ce, v_ce, l_used, rec_qpos, rec_qvel, rec_ten, rec_arm, rec_u,
-                   rec_a, rec_l_ce, rec_v_ce, rec_l_mtu)
+# --- the Python reference: the same stages, stepped from Python -------------------------------
 
-    for k in range(n_steps):
-        u_row = u_in[0 if const_u else k]
+
+@kernel
+def _py_begin(engine, paths, muscles, state, ctrl, term, rec, counters, k):
+    return _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k)
+
+
+@kernel
+def _py_muscles(engine, paths, muscles, state, forces, counters, k, dt):
+    return _muscle_step(engine, paths, muscles, state, forces, counters, k, dt)
+
+
+@kernel
+def _py_finish(engine, paths, muscles, state, ctrl, term, rec, counters):
+    _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters)
+
+
+@kernel(inline="always")
+def _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters):
+    # the excitation at the final time is recorded with it; control stages are idempotent per
+    # step, so a run continued from here asks for it again and gets the same
+    k = counters[C_STEP]
+    status, info = engine_failure(engine)
+    if status != RUNNING:
+        counters[C_STATUS] = status
+        counters[C_INFO] = info
+        counters[C_TERM_STEP] = k
+        return
+    cond = check_termination(term, engine, k)
+    control(ctrl, k, engine, muscles, state)
+    if (cond >= 0 or k % rec.every == 0) and counters[C_ROW] < rec.step.shape[0]:
+        record_row(rec, paths, engine, state, counters[C_ROW], k)
+        counters[C_ROW] += 1
+    if cond >= 0:
+        counters[C_STATUS] = TERMINATED
+        counters[C_INFO] = cond
+    counters[C_TERM_STEP] = k
+
+
+def run_steps_python(m: mujoco.MjModel, d: mujoco.MjData, engine, paths, muscles, state, ctrl,
+                     forces, term, rec, counters, n_steps: int, dt: float, final: bool) -> None:
+    """The same loop as :func:`run_steps`, stepped from Python (the reference implementation):
+    MuJoCo's half steps through its Python bindings, each group of stages through a compiled
+    wrapper of the very kernels :func:`run_steps` inlines."""
+    for _ in range(n_steps):
+        k = int(counters[C_STEP])
         mujoco.mj_step1(m, d)
-        if (k0 + k) % every == 0:
-            record(row, u_row)
-            row += 1
-        predict_lengths(ten_id, d.ten_length, d.ten_velocity, dt, l_now, l_used)
-        advance(p, form, method, dt, decay, u_row, l_now, l_used, a, l_ce, v_ce, history)
-        apply_tension(p, act_id, l_used, l_ce, d.ctrl)
+        if not _py_begin(engine, paths, muscles, state, ctrl, term, rec, counters, k):
+            return
+        if not _py_muscles(engine, paths, muscles, state, forces, counters, k, dt):
+            return
         mujoco.mj_step2(m, d)
+        counters[C_STEP] = k + 1
     if final:
         mujoco.mj_step1(m, d)
-        if (k0 + n_steps) % every == 0:
-            record(row, u_in[-1])
-            row += 1
-    return row
+        _py_finish(engine, paths, muscles, state, ctrl, term, rec, counters)
 
 
 @kernel

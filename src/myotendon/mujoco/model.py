@@ -22,9 +22,9 @@ True
 
 from __future__ import annotations
 
-import copy
 import os
 import time
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -33,14 +33,12 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from myotendon.activation import activation_decay
-from myotendon.checks import column, count, positive
-from myotendon.errors import MyotendonError, ParameterError, bad
-from myotendon.integrate import METHODS, start_history
-from myotendon.mtu import equilibrium, forces_array, formulation_code, tension
-from myotendon.mujoco import loop as _loop
-from myotendon.mujoco.controllers import Controller, ModelState
+from myotendon.checks import count, positive
+from myotendon.errors import ParameterError, SimulationFailedWarning, bad
+from myotendon.mtu import forces_array
 from myotendon.mujoco.result import SimulationResult
+from myotendon.mujoco.simulator import LOOPS, RunState, Simulator, status_fields
+from myotendon.mujoco.stages import TendonPaths
 from myotendon.mujoco.table import (
     MuscleTable,
     load_table,
@@ -48,13 +46,7 @@ from myotendon.mujoco.table import (
     table_from_dict,
 )
 from myotendon.params import MuscleSet
-from myotendon.simulate import (
-    CHUNK_ELEMENTS,
-    InputSignal,
-    check_excitation,
-    n_steps_for,
-    progress_bar,
-)
+from myotendon.simulate import n_steps_for
 from myotendon.trajectory import Trajectory
 
 __all__ = ["BUILTIN", "LOOPS", "MusculoskeletalModel", "builtin_paths", "load", "load_builtin"]
@@ -65,20 +57,9 @@ BUILTIN: dict[str, tuple[str, str]] = {
 }
 """Models shipped in ``myotendon/data``: name -> (MJCF file, muscle table)."""
 
-LOOPS = ("compiled", "python")
-"""Time loops: ``"compiled"`` (Numba, no Python per step) and ``"python"`` (the reference)."""
-
-_METHODS = ("implicit", "bdf2", "euler", "rk4")
-"""Muscle integrators the coupled loop runs (SciPy's ``"reference"`` has no step function)."""
-
 ACTUATOR_PREFIX = "myotendon_"
 """Name prefix of the tendon actuators the loader adds (``myotendon_<muscle>``)."""
 
-_BAD_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                        mujoco.mjtWarning.mjWARN_BADQVEL,
-                                        mujoco.mjtWarning.mjWARN_BADQACC))
-_ARM_BYTES_MAX = 2 << 30
-"""Largest moment-arm record (bytes) simulate() allocates before asking for ``every``."""
 
 
 def builtin_paths(name: str) -> tuple[Path, Path]:
@@ -320,6 +301,10 @@ class MusculoskeletalModel:
         moment_arms: bool = True,
         loop: str = "compiled",
         progress: bool = False,
+        forces: Any = None,
+        termination: Any = None,
+        termination_names: tuple[str, ...] | None = None,
+        resume: SimulationResult | RunState | None = None,
     ) -> SimulationResult:
         """Simulate the muscles and the skeleton together for ``duration`` seconds.
 
@@ -358,154 +343,101 @@ class MusculoskeletalModel:
             ``"compiled"`` (default) or ``"python"`` (the reference loop; same result).
         progress : bool
             Show a progress bar.
+        forces : stage kind, optional
+            Applied forces besides the muscles' (e.g.
+            :class:`~myotendon.mujoco.stages.SoftLimits`); see :mod:`myotendon.mujoco.stages`.
+        termination : stage kind, optional
+            Conditions that end the run cleanly (e.g.
+            :class:`~myotendon.mujoco.stages.QposBounds`), named by ``termination_names``.
+        resume : SimulationResult or RunState, optional
+            Continue from the end of an earlier run (its ``final_state``) instead of starting
+            at rest: the pose, the muscles and a compiled controller's memory carry over, and a
+            run of 2 s equals 1 s continued by 1 s, bitwise. ``excitation`` is then the source
+            from the snapshot's time on (a callable is asked at absolute times, a table's row 0
+            is the snapshot's time).
 
         Returns
         -------
         SimulationResult
+            With ``success``, ``status`` (0 reached the end, 1 ended by a termination
+            condition, negative: diverged), ``message`` and ``t_end``. A run that diverges
+            stops at once, keeps the rows recorded before, and warns
+            (:class:`~myotendon.errors.SimulationFailedWarning`); ``raise_for_status()``
+            raises instead.
         """
         t_start = time.perf_counter()
         duration = positive("duration", duration)
-        m = self.mj_model
-        step = float(m.opt.timestep) if dt is None else positive("dt", dt)
-        if step != m.opt.timestep:
-            m = copy.copy(m)
-            m.opt.timestep = step
-        if method not in _METHODS:
-            raise bad("method", f"one of {sorted(_METHODS)}", method)
-        form = formulation_code(formulation)
-        if loop not in LOOPS:
-            raise bad("loop", f"one of {list(LOOPS)}", loop)
         every = count("every", every)
-        n = self.n_muscles
-        n_steps = n_steps_for(duration, step)
-        n_rec = len(range(0, n_steps + 1, every))
-        if moment_arms and n_rec * n * m.nv * 8 > _ARM_BYTES_MAX:
-            raise ParameterError(
-                f"recording moment arms would take {n_rec * n * m.nv * 8 / 2**30:.1f} GiB "
-                f"({n_rec} rows x {n} muscles x {m.nv} dofs); pass every > {every} or "
-                f"moment_arms=False")
-
-        d = mujoco.MjData(m)
-        q_default, v_default = m.qpos0, np.zeros(m.nv)
-        if key is not None:
-            if qpos0 is not None or qvel0 is not None:
-                raise ParameterError("give either key or qpos0/qvel0, not both")
-            k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, str(key))
-            if k < 0:
-                keys = [m.key(i).name for i in range(m.nkey)]
-                raise bad("key", f"a keyframe of the model ({', '.join(keys) or 'none'})", key)
-            q_default, v_default = m.key_qpos[k], m.key_qvel[k]
-        d.qpos[:] = self._initial("qpos0", qpos0, q_default, m.nq)
-        d.qvel[:] = self._initial("qvel0", qvel0, v_default, m.nv)
-        mujoco.mj_step1(m, d)  # positions and velocities current: lengths for the equilibrium
-
-        controller = excitation if isinstance(excitation, Controller) else None
-        signal = None if controller else InputSignal("excitation", excitation, n, n_steps, step,
-                                                 check_excitation)
-        p = self.muscles.packed
-        l_used = d.ten_length[self.tendon_ids].copy()
-        bad_len = ~(np.isfinite(l_used) & (l_used > 0.0))
-        if bad_len.any():
-            j = int(np.flatnonzero(bad_len)[0])
-            raise bad(f"length of tendon {self.tendons[j]!r} at the initial pose",
-                      "finite and > 0 [m]", float(l_used[j]))
-        v_ce = np.zeros(n)
-        if controller is not None:
-            if a0 is None:
-                # the controller's answer to the passive state (a = 0, in equilibrium) at t = 0
-                passive = np.zeros(n)
-                l_passive = equilibrium(self.muscles, l_used, passive, formulation=formulation)
-                a = self._control(controller, m, d, 0.0, passive, l_passive, v_ce, l_used,
-                                  step1=False)
-            else:
-                a = column("a0", a0, n, low=0.0, high=1.0).copy()
-            l_ce = equilibrium(self.muscles, l_used, a, formulation=formulation).copy()
-            u_now = self._control(controller, m, d, 0.0, a, l_ce, v_ce, l_used, step1=False)
+        sim = self.simulator(dt, method=method, formulation=formulation, forces=forces,
+                             termination=termination, termination_names=termination_names,
+                             loop=loop)
+        n_steps = n_steps_for(duration, sim.dt)
+        if resume is None:
+            sim.reset(excitation, qpos0=qpos0, qvel0=qvel0, key=key, a0=a0)
         else:
-            u_now = signal.at(0)
-            a = u_now.copy() if a0 is None else column("a0", a0, n, low=0.0, high=1.0).copy()
-            l_ce = equilibrium(self.muscles, l_used, a, formulation=formulation).copy()
-        l_now = np.empty(n)
-        history = start_history(METHODS[method], step, l_ce, v_ce)  # as simulate() starts
+            given = [k for k, v in (("qpos0", qpos0), ("qvel0", qvel0), ("key", key),
+                                    ("a0", a0)) if v is not None]
+            if given:
+                raise ParameterError(f"a resumed run starts from its snapshot; drop "
+                                     f"{', '.join(given)}")
+            snapshot = resume.final_state if isinstance(resume, SimulationResult) else resume
+            if not isinstance(snapshot, RunState):
+                raise bad("resume", "a SimulationResult or a RunState", type(resume).__name__)
+            sim.restore(snapshot, excitation)
+        rec = sim.run(n_steps, every=every, moment_arms=moment_arms, progress=progress)
+        return self._result(sim, rec, n_steps, every, moment_arms, excitation, t_start)
 
-        rec = {
-            "qpos": np.empty((n_rec, m.nq)), "qvel": np.empty((n_rec, m.nv)),
-            "ten": np.empty((n_rec, n)),
-            "arm": np.empty((n_rec if moment_arms else 0, n, m.nv)),
-            "u": np.empty((n_rec, n)), "a": np.empty((n_rec, n)), "l_ce": np.empty((n_rec, n)),
-            "v_ce": np.empty((n_rec, n)), "l_mtu": np.empty((n_rec, n)),
-        }
-        order = ("qpos", "qvel", "ten", "arm", "u", "a", "l_ce", "v_ce", "l_mtu")
-        decay = activation_decay(p, step)
-        code = METHODS[method]
-        ten_id, act_id = self.tendon_ids, self.actuator_ids
+    def simulator(self, dt: float | None = None, *, method: str = "implicit",
+                  formulation: str = "gh2010", forces: Any = None, termination: Any = None,
+                  termination_names: tuple[str, ...] | None = None,
+                  loop: str = "compiled") -> Simulator:
+        """A :class:`~myotendon.mujoco.simulator.Simulator` of this model, for step-by-step use
+        (``reset()``, ``step(n)``, ``excitation``, ``snapshot()``); arguments as
+        :meth:`simulate`'s."""
+        return Simulator(self, dt, method=method, formulation=formulation, forces=forces,
+                         termination=termination, termination_names=termination_names,
+                         loop=loop)
 
-        def run(k0: int, k1: int, u_rows: NDArray[np.float64], final: bool, row: int) -> int:
-            u_rows = np.ascontiguousarray(u_rows)
-            if loop == "compiled":
-                return _loop.run_chunk(
-                    m._address, d._address, p, form, code, step, decay, ten_id, act_id,
-                    d.qpos, d.qvel, d.ctrl, d.ten_length, d.ten_velocity, d.ten_J,
-                    m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind, u_rows, a, l_ce, v_ce,
-                    history, l_used, l_now, k0, k1 - k0, every, final, row,
-                    *(rec[k] for k in order))
-            return _loop.run_chunk_python(
-                m, d, p, form, code, step, decay, ten_id, act_id, u_rows, a, l_ce, v_ce,
-                history, l_used, l_now, k0, k1 - k0, every, final, row,
-                *(rec[k] for k in order))
+    def paths_kind(self) -> TendonPaths:
+        """The paths stage of this model: every muscle on its MuJoCo tendon."""
+        return TendonPaths(self.tendon_ids, self.actuator_ids)
 
-        bar = progress_bar(progress, n_steps)
-        row = 0
-        if controller is not None:
-            period = controller.period
-            chunk = 1 if period is None else max(1, round(positive("period", period) / step))
-        elif signal.const is not None:
-            chunk = max(1, n_steps // 100) if progress else n_steps
-        else:
-            chunk = max(1, CHUNK_ELEMENTS // max(n, 1))
-        for k0 in range(0, n_steps, chunk):
-            k1 = min(n_steps, k0 + chunk)
-            final = k1 == n_steps
-            if controller is not None:
-                if k0 > 0:
-                    u_now = self._control(controller, m, d, k0 * step, a, l_ce, v_ce, l_used,
-                                          step1=True)
-                u_rows = u_now[None, :]
-            else:
-                u_rows = signal.rows(k0, k1 + 1 if final and signal.const is None else k1)
-            row = run(k0, k1, u_rows, final, row)
-            self._check_engine(d, k1 * step)
-            if bar is not None:
-                bar.update(k1 - k0)
-        if bar is not None:
-            bar.close()
-        assert row == n_rec, (row, n_rec)
-        t = np.arange(0, n_steps + 1, every) * step
-        _check_finite(self.names, t, rec)
-        forces = forces_array(p, form, rec["l_mtu"], rec["l_ce"], rec["v_ce"], rec["a"])
-        data = {"u": rec["u"], "a": rec["a"], "l_mtu": rec["l_mtu"], "l_ce": rec["l_ce"],
-                "v_ce": rec["v_ce"], "f_ce": forces[0], "f_pe": forces[1], "f_be": forces[2],
+    def _result(self, sim: Simulator, rec, n_steps: int, every: int, moment_arms: bool,
+                excitation: Any, t_start: float) -> SimulationResult:
+        p, form, m = self.muscles.packed, sim.muscle_model.form, sim.m
+        t = rec.step * sim.dt
+        forces = forces_array(p, form, rec.l_mtu, rec.l_ce, rec.v_ce, rec.a)
+        data = {"u": rec.u, "a": rec.a, "l_mtu": rec.l_mtu, "l_ce": rec.l_ce,
+                "v_ce": rec.v_ce, "f_ce": forces[0], "f_pe": forces[1], "f_be": forces[2],
                 "f_se": forces[3]}
+        status = status_fields(sim)
         meta = {
-            "model": self.source, "muscle_table": self.table_source, "method": method,
-            "formulation": formulation, "dt": step, "n_steps": n_steps, "every": every,
-            "duration": n_steps * step, "loop": loop,
+            "model": self.source, "muscle_table": self.table_source, "method": sim.method,
+            "formulation": sim.formulation, "dt": sim.dt, "n_steps": n_steps, "every": every,
+            "duration": n_steps * sim.dt, "loop": sim.loop,
             "integrator": mujoco.mjtIntegrator(int(m.opt.integrator)).name,
-            "excitation": _describe(excitation, controller, signal),
+            "excitation": sim.source_description(excitation),
             "tendons": dict(zip(self.names, self.tendons)),
             "l_opt": self.muscles.l_opt.tolist(),
             "slide_joints": [n for j, n in enumerate(self.joint_names)
                              if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)],
+            "status": status["status"], "message": status["message"],
+            "t_end": status["t_end"], "counters": status["counters"],
             "wall_time_s": time.perf_counter() - t_start,
         }
         muscles = Trajectory(t=t, names=self.names, data=data,
                              meta={k: meta[k] for k in ("method", "formulation", "dt", "n_steps",
                                                         "every", "duration")})
-        return SimulationResult(
-            t=t, qpos=rec["qpos"], qvel=rec["qvel"], joint_names=self.joint_names,
+        result = SimulationResult(
+            t=t, qpos=rec.qpos, qvel=rec.qvel, joint_names=self.joint_names,
             dof_names=self.dof_names, muscles=muscles,
-            moment_arms=rec["arm"] if moment_arms else None, tendon_length=rec["ten"],
-            meta=meta, qpos_index=self._qpos_index(), qvel_index=self._qvel_index())
+            moment_arms=rec.arm if moment_arms else None, tendon_length=rec.ten,
+            meta=meta, qpos_index=self._qpos_index(), qvel_index=self._qvel_index(),
+            success=status["success"], status=status["status"], message=status["message"],
+            t_end=status["t_end"], counters=status["counters"], final_state=sim.snapshot())
+        if not result.success:
+            warnings.warn(result.message, SimulationFailedWarning, stacklevel=3)
+        return result
 
     # --- helpers --------------------------------------------------------------------------
 
@@ -520,72 +452,5 @@ class MusculoskeletalModel:
         sizes = {0: 6, 1: 3, 2: 1, 3: 1}
         return {name: (int(m.jnt_dofadr[j]), int(m.jnt_dofadr[j]) + sizes[int(m.jnt_type[j])])
                 for j, name in enumerate(self.joint_names)}
-
-    @staticmethod
-    def _initial(name: str, value: ArrayLike | None, default: NDArray, size: int) -> NDArray:
-        if value is None:
-            return default
-        arr = np.asarray(value, dtype=np.float64)
-        if arr.shape != (size,):
-            raise ParameterError(f"{name} must have shape ({size},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise bad(name, "finite", arr[~np.isfinite(arr)][0].item())
-        return arr
-
-    def _control(self, controller: Controller, m: mujoco.MjModel, d: mujoco.MjData, t: float,
-                 a: NDArray, l_ce: NDArray, v_ce: NDArray, l_used: NDArray,
-                 step1: bool) -> NDArray[np.float64]:
-        if step1:
-            mujoco.mj_step1(m, d)  # make lengths and velocities current at t (idempotent)
-        ten = self.tendon_ids
-        p = self.muscles.packed
-        f_se = np.array([tension(p, i, l_used[i], l_ce[i]) for i in range(len(a))])
-        state = ModelState(
-            t=t, qpos=d.qpos.copy(), qvel=d.qvel.copy(), l_mtu=d.ten_length[ten].copy(),
-            v_mtu=d.ten_velocity[ten].copy(), a=a.copy(), l_ce=l_ce.copy(), v_ce=v_ce.copy(),
-            f_se=f_se, names=self.names, joint_names=self.joint_names, muscles=self.muscles)
-        try:
-            u = np.asarray(controller(state), dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise ParameterError(f"controller at t={t!r} must return numbers: {e}") from None
-        try:
-            u = np.broadcast_to(u, (self.n_muscles,)).copy()
-        except ValueError:
-            raise ParameterError(f"controller at t={t!r} must return a number or shape "
-                                 f"({self.n_muscles},), got shape {u.shape}") from None
-        return check_excitation(f"controller(t={t!r})", u)
-
-    @staticmethod
-    def _check_engine(d: mujoco.MjData, t: float) -> None:
-        for w in _BAD_WARNINGS:
-            if d.warning[w].number > 0:
-                raise MyotendonError(
-                    f"MuJoCo reported {mujoco.mjtWarning(w).name} (unstable simulation) before "
-                    f"t = {t:g} s; reduce dt or check the model")
-
-
-def _check_finite(names: tuple[str, ...], t: NDArray[np.float64], rec: dict[str, NDArray]) -> None:
-    """A safety net, as :func:`myotendon.simulate` has one: the earliest recorded non-finite
-    muscle state stops the run with the muscle, the field, the time and the value named."""
-    first: tuple[int, int, str] | None = None  # (row, muscle, field)
-    for name in ("a", "l_ce", "v_ce"):
-        bad_at = np.argwhere(~np.isfinite(rec[name]))  # row-major: the earliest row first
-        if bad_at.size and (first is None or bad_at[0, 0] < first[0]):
-            first = (int(bad_at[0, 0]), int(bad_at[0, 1]), name)
-    if first is not None:
-        r, j, name = first
-        raise MyotendonError(f"muscle {names[j]!r}: {name} became {float(rec[name][r, j])!r} by "
-                             f"t={float(t[r])!r} s; reduce dt")
-
-
-def _describe(excitation: Any, controller: Controller | None, signal) -> str:
-    if controller is not None:
-        return f"controller {type(controller).__name__}"
-    if signal.func is not None:
-        return f"callable {getattr(excitation, '__name__', type(excitation).__name__)}"
-    if signal.const is not None:
-        values = np.unique(signal.const)
-        return f"constant {values[0]:g}" if len(values) == 1 else "constant per muscle"
-    return "table at step times"
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from myotendon.errors import ParameterError
+from myotendon.errors import ParameterError, SimulationError
 from myotendon.files import write_csv, write_sto
 from myotendon.trajectory import Trajectory
 
@@ -50,6 +50,17 @@ class SimulationResult:
         MuJoCo's ``ten_length`` at the recorded poses [m].
     meta : dict
         How it was made (model, table, dt, method, integrator, excitation, wall time, ...).
+    success, status, message : bool, int, str
+        How the run ended, SciPy style: ``status`` 0 it reached its end, 1 a termination
+        condition ended it (a fall; ``success`` stays true), negative it diverged (-1 a
+        non-finite or absurd state or tension, -2 a MuJoCo warning); ``message`` says when and
+        why, and what to change.
+    t_end : float
+        The time [s] the run reached (where it stopped, for a run that ended early).
+    counters : dict
+        ``steps`` taken and ``clamped_excitations`` (controller outputs outside [0, 1]).
+    final_state : RunState
+        The whole state at the end, to continue from (``simulate(..., resume=result)``).
     """
 
     t: NDArray[np.float64]
@@ -63,6 +74,20 @@ class SimulationResult:
     meta: dict[str, Any] = field(default_factory=dict)
     qpos_index: dict[str, tuple[int, int]] = field(default_factory=dict)
     qvel_index: dict[str, tuple[int, int]] = field(default_factory=dict)
+    success: bool = True
+    status: int = 0
+    message: str = ""
+    t_end: float = 0.0
+    counters: dict[str, int] = field(default_factory=dict)
+    final_state: Any = None
+
+    def raise_for_status(self) -> "SimulationResult":
+        """Raise :class:`~myotendon.errors.SimulationError` with :attr:`message` if the run
+        failed (``status < 0``); a run ended by a termination condition is no error. Returns
+        the result, so calls chain."""
+        if not self.success:
+            raise SimulationError(self.message)
+        return self
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -1,0 +1,527 @@
+r"""The coupled step in named stages, and the few structures that carry a run.
+
+One step of :func:`myotendon.mujoco.loop.run_steps` from ``t_k`` to ``t_{k+1}`` is this fixed
+sequence (the scheme and why it is built so are in :mod:`myotendon.mujoco.loop`):
+
+1. **engine positions** -- ``mj_step1``; MuJoCo's warnings and a non-finite body state end the
+   run (:data:`DIVERGED`);
+2. **termination** -- :func:`check_termination`: a condition (a fall) ends the run cleanly
+   (:data:`TERMINATED`);
+3. **sensors and control** -- :func:`control` writes the excitations held over the step;
+4. **record** -- every ``every``-th step the state goes to the :class:`Recorder`;
+5. **paths** -- :func:`sense_paths`: each muscle's length now and predicted at ``t_{k+1}``;
+6. **muscles** -- :func:`myotendon.integrate.step_muscles` by the run's method;
+7. **forces on the body** -- :func:`apply_tension`: the tensions go to MuJoCo along the paths;
+   an absurd or non-finite tension ends the run (:data:`DIVERGED`);
+8. **other applied forces** -- :func:`apply_forces` (soft joint limits, a ground, ...);
+9. **engine dynamics** -- ``mj_step2``.
+
+Each of :func:`sense_paths`, :func:`apply_tension`, :func:`control`, :func:`apply_forces` and
+:func:`check_termination` is a *seam*: a compiled function whose implementation is chosen, when
+the loop is compiled, by the class of its first argument -- a ``NamedTuple`` that holds the
+kind's parameters and its state arrays. A new kind is a ``NamedTuple`` class plus a function
+registered in the seam's table (:data:`PATHS_SENSE`, :data:`PATHS_APPLY`, :data:`PATHS_RECORD`,
+:data:`CONTROLLERS`, :data:`FORCES`, :data:`TERMINATIONS`); the loop is not edited, and it
+compiles only the kinds it runs (:func:`myotendon._jit.select`).
+
+Kinds defined here: paths :class:`TendonPaths` (MuJoCo tendons, forces through tendon
+actuators) and :class:`LeverPaths` (Geyer & Herr 2010's joint-angle lever functions, forces as
+generalized forces, ``docs/model.md`` §6); control :class:`Schedule` (open loop: rows of
+excitations); applied forces :class:`NoForces`, :class:`SoftLimits` (Geyer & Herr's joint
+limits, their damping handed to MuJoCo's implicit joint damping) and :func:`force_list` (several
+at once); termination :class:`NoTermination` and :class:`QposBounds`. Reflex controllers are in
+:mod:`myotendon.control`, registered into :data:`CONTROLLERS` from there (the layer above).
+
+The structures (flat arrays, as MuJoCo's ``mjModel``/``mjData``): :class:`Engine` (MuJoCo's
+pointers and array views), :class:`MuscleModel` (parameters, formulation, method; immutable),
+:class:`MuscleState` (what changes), :class:`Recorder` (the record arrays) and the ``counters``
+array (:data:`C_STEP` ...), which holds the step index, the status and the run's counters.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba.extending import overload
+from numpy.typing import NDArray
+
+from myotendon._jit import STAGE_OPTIONS, kernel, select
+from myotendon.mtu import tension
+from myotendon.params import P_F_MAX
+
+__all__ = [
+    "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
+    "DIVERGED_F_NORM", "Engine", "FORCES", "ForcePair", "LeverPaths", "MuscleModel",
+    "MuscleState", "NoForces", "NoTermination", "N_COUNTERS", "PATHS_APPLY", "PATHS_RECORD",
+    "PATHS_SENSE", "PATHS_SPEED", "QposBounds", "RUNNING", "Recorder", "Schedule", "SoftLimits", "STATUS_NAMES",
+    "TERMINATED", "TendonPaths", "TERMINATIONS", "WARNED", "apply_forces", "apply_tension",
+    "check_termination", "control", "force_list", "path_speeds", "record_paths", "sense_paths",
+]
+
+# --- the counters array and the status codes ----------------------------------------------------
+
+C_STEP, C_ROW, C_STATUS, C_INFO, C_TERM_STEP, C_CLAMPED = 0, 1, 2, 3, 4, 5
+"""Indices into a run's ``counters`` (int64): the global index of the next step, the next free
+record row, the status, what the status refers to (a muscle, a warning, a condition), the step
+at which the run stopped, and how many excitations a controller gave outside [0, 1]."""
+N_COUNTERS = 6
+
+RUNNING, TERMINATED, DIVERGED, WARNED = 0, 1, -1, -2
+"""Status codes, SciPy style: ``0`` the run reached its end (``RUNNING`` while it goes), ``1`` a
+termination condition ended it, negative codes a failure: ``-1`` a non-finite or absurd state or
+force, ``-2`` a MuJoCo warning."""
+STATUS_NAMES = {RUNNING: "success", TERMINATED: "terminated", DIVERGED: "diverged",
+                WARNED: "engine warning"}
+
+DIVERGED_F_NORM = 100.0
+"""A tension above this many ``F_max`` (a tendon stretched to 10 times its reference strain, 40 % at
+the default ``eps_ref``; tendons tear near 10 %) is
+taken as divergence, as is any non-finite one."""
+
+QMAX = 1e10
+"""Body coordinates or velocities beyond this (MuJoCo's ``mjMAXVAL``) are taken as divergence."""
+
+
+# --- the structures -------------------------------------------------------------------------------
+
+
+class Engine(NamedTuple):
+    """MuJoCo, as the compiled loop sees it: the raw pointers and NumPy views on its memory."""
+
+    m_ptr: int
+    d_ptr: int
+    qpos: NDArray[np.float64]
+    qvel: NDArray[np.float64]
+    ctrl: NDArray[np.float64]
+    qfrc_applied: NDArray[np.float64]
+    ten_length: NDArray[np.float64]
+    ten_velocity: NDArray[np.float64]
+    ten_J: NDArray[np.float64]
+    ten_J_rownnz: NDArray[np.int32]
+    ten_J_rowadr: NDArray[np.int32]
+    ten_J_colind: NDArray[np.int32]
+    dof_damping: NDArray[np.float64]
+    warning: NDArray[np.int32]
+    warning_base: NDArray[np.int32]
+
+
+class MuscleModel(NamedTuple):
+    """The muscles' constants: packed parameters ``p``, formulation code, method kind."""
+
+    p: NDArray[np.float64]
+    form: int
+    method: Any
+
+
+class MuscleState(NamedTuple):
+    """The muscles' state, updated in place: activation ``a``, fibre length ``l_ce`` [m], fibre
+    velocity ``v_ce`` [m/s], the method's ``history``, ``l_mtu`` the length [m] the state was
+    solved at, ``u`` the excitation held over the current step, ``l_now`` scratch."""
+
+    a: NDArray[np.float64]
+    l_ce: NDArray[np.float64]
+    v_ce: NDArray[np.float64]
+    history: NDArray[np.float64]
+    l_mtu: NDArray[np.float64]
+    u: NDArray[np.float64]
+    l_now: NDArray[np.float64]
+
+
+class Recorder(NamedTuple):
+    """Record arrays, one row per recorded step (``step[r]`` its global index); ``arm`` with 0
+    rows records no moment arms."""
+
+    every: int
+    step: NDArray[np.int64]
+    qpos: NDArray[np.float64]
+    qvel: NDArray[np.float64]
+    ten: NDArray[np.float64]
+    arm: NDArray[np.float64]
+    u: NDArray[np.float64]
+    a: NDArray[np.float64]
+    l_ce: NDArray[np.float64]
+    v_ce: NDArray[np.float64]
+    l_mtu: NDArray[np.float64]
+
+
+# --- the seams ------------------------------------------------------------------------------------
+
+PATHS_SENSE: dict[type, Any] = {}
+PATHS_APPLY: dict[type, Any] = {}
+PATHS_RECORD: dict[type, Any] = {}
+PATHS_SPEED: dict[type, Any] = {}
+CONTROLLERS: dict[type, Any] = {}
+FORCES: dict[type, Any] = {}
+TERMINATIONS: dict[type, Any] = {}
+
+
+def sense_paths(paths, engine, dt, l_now, l_new):
+    """Paths stage: ``l_now`` the length [m] of each muscle's path at ``t_k``, ``l_new`` its
+    prediction at ``t_{k+1}`` (``L_k + V_k dt``)."""
+    raise TypeError("stages run inside compiled code")
+
+
+def path_speeds(paths, engine, v_mtu):
+    """Each muscle's path lengthening speed [m/s] now (for controllers and sensors)."""
+    raise TypeError("stages run inside compiled code")
+
+
+def apply_tension(paths, engine, p, l_new, l_ce):
+    """Forces-on-the-body stage: each muscle's tension at ``(l_new, l_ce)`` applied along its path
+    for the coming step. Returns the first muscle whose tension is non-finite or above
+    :data:`DIVERGED_F_NORM` ``F_max`` (nothing is applied then), or ``-1``."""
+    raise TypeError("stages run inside compiled code")
+
+
+def record_paths(paths, engine, rec, row):
+    """Record stage of the paths: ``rec.ten[row]`` the lengths, ``rec.arm[row]`` (if recorded)
+    the generalized force per newton of tension on each dof [m or 1]."""
+    raise TypeError("stages run inside compiled code")
+
+
+def control(ctrl, k, engine, muscles, state):
+    """Sensors-and-control stage: write ``state.u``, the excitations held over step ``k``.
+    Returns how many of them were outside [0, 1] before clamping."""
+    raise TypeError("stages run inside compiled code")
+
+
+def apply_forces(forces, engine, k):
+    """Other-applied-forces stage: add to ``engine.qfrc_applied`` (cleared before the muscles'
+    stage) and set what else MuJoCo integrates (e.g. implicit joint damping)."""
+    raise TypeError("stages run inside compiled code")
+
+
+def check_termination(term, engine, k):
+    """Termination stage: the index of the condition that ends the run at step ``k``, or ``-1``."""
+    raise TypeError("stages run inside compiled code")
+
+
+@overload(sense_paths, inline="always", jit_options=STAGE_OPTIONS)
+def _sense_paths(paths, engine, dt, l_now, l_new):
+    return select(PATHS_SENSE, paths, "paths")
+
+
+@overload(path_speeds, inline="always", jit_options=STAGE_OPTIONS)
+def _path_speeds(paths, engine, v_mtu):
+    return select(PATHS_SPEED, paths, "paths")
+
+
+@overload(apply_tension, inline="always", jit_options=STAGE_OPTIONS)
+def _apply_tension(paths, engine, p, l_new, l_ce):
+    return select(PATHS_APPLY, paths, "paths")
+
+
+@overload(record_paths, inline="always", jit_options=STAGE_OPTIONS)
+def _record_paths(paths, engine, rec, row):
+    return select(PATHS_RECORD, paths, "paths")
+
+
+@overload(control, inline="always", jit_options=STAGE_OPTIONS)
+def _control(ctrl, k, engine, muscles, state):
+    return select(CONTROLLERS, ctrl, "controller")
+
+
+@overload(apply_forces, inline="always", jit_options=STAGE_OPTIONS)
+def _apply_forces(forces, engine, k):
+    return select(FORCES, forces, "applied force")
+
+
+@overload(check_termination, inline="always", jit_options=STAGE_OPTIONS)
+def _check_termination(term, engine, k):
+    return select(TERMINATIONS, term, "termination")
+
+
+# --- paths: MuJoCo tendons ----------------------------------------------------------------------
+
+
+class TendonPaths(NamedTuple):
+    """Muscle ``i`` runs along MuJoCo tendon ``ten_id[i]`` and pulls through the tendon actuator
+    ``act_id[i]`` (``ctrl = -F_SE``: a tendon actuator's positive force lengthens its tendon)."""
+
+    ten_id: NDArray[np.int64]
+    act_id: NDArray[np.int64]
+
+
+def _tendon_sense(paths, engine, dt, l_now, l_new):
+    for i in range(paths.ten_id.shape[0]):
+        t = paths.ten_id[i]
+        l_now[i] = engine.ten_length[t]
+        l_new[i] = engine.ten_length[t] + engine.ten_velocity[t] * dt
+
+
+def _tendon_apply(paths, engine, p, l_new, l_ce):
+    for i in range(paths.act_id.shape[0]):
+        f = tension(p, i, l_new[i], l_ce[i])
+        if not f <= DIVERGED_F_NORM * p[P_F_MAX, i]:
+            return i
+        engine.ctrl[paths.act_id[i]] = -f
+    return -1
+
+
+def _tendon_record(paths, engine, rec, row):
+    for i in range(paths.ten_id.shape[0]):
+        rec.ten[row, i] = engine.ten_length[paths.ten_id[i]]
+    if rec.arm.shape[0] > 0:
+        for i in range(paths.ten_id.shape[0]):
+            t = paths.ten_id[i]
+            for j in range(rec.arm.shape[2]):
+                rec.arm[row, i, j] = 0.0
+            for k in range(engine.ten_J_rownnz[t]):
+                adr = engine.ten_J_rowadr[t] + k
+                rec.arm[row, i, engine.ten_J_colind[adr]] = -engine.ten_J[adr]
+
+
+def _tendon_speeds(paths, engine, v_mtu):
+    for i in range(paths.ten_id.shape[0]):
+        v_mtu[i] = engine.ten_velocity[paths.ten_id[i]]
+
+
+PATHS_SENSE[TendonPaths] = _tendon_sense
+PATHS_SPEED[TendonPaths] = _tendon_speeds
+PATHS_APPLY[TendonPaths] = _tendon_apply
+PATHS_RECORD[TendonPaths] = _tendon_record
+
+
+# --- paths: Geyer & Herr 2010's lever functions ---------------------------------------------------
+
+
+class LeverPaths(NamedTuple):
+    r"""Muscles on joint-angle lever functions (``docs/model.md`` §6), one row per muscle-joint
+    link ``j``: muscle ``muscle[j]`` crosses the hinge whose angle is ``qpos[qpos_adr[j]]`` and
+    velocity ``qvel[dof_adr[j]]``. The joint's Geyer angle is ``phi = angle_offset[j] +
+    angle_sign[j] q`` [rad]. With ``has_max[j]`` (ankle, knee) the length change is ``s rho r0
+    [sin(phi - phi_max) - sin(phi_ref - phi_max)]`` and the lever ``r0 cos(phi - phi_max)``;
+    otherwise (hip) ``s rho r0 (phi - phi_ref)`` and ``r0``. ``l_rest[i]`` is muscle ``i``'s
+    length with every joint at ``phi_ref`` (``l_opt + l_slack`` in the walker). The tension
+    ``F`` applies the torque ``-s F lever`` on ``phi``, i.e. ``-s F lever angle_sign`` on ``q``
+    (``rho`` scales the length change only, not the lever)."""
+
+    l_rest: NDArray[np.float64]
+    muscle: NDArray[np.int64]
+    qpos_adr: NDArray[np.int64]
+    dof_adr: NDArray[np.int64]
+    angle_offset: NDArray[np.float64]
+    angle_sign: NDArray[np.float64]
+    r0: NDArray[np.float64]
+    rho: NDArray[np.float64]
+    phi_max: NDArray[np.float64]
+    phi_ref: NDArray[np.float64]
+    has_max: NDArray[np.bool_]
+    sign: NDArray[np.float64]
+    f_scratch: NDArray[np.float64]
+
+
+@kernel(inline="always")
+def lever_link(paths, j, q):
+    """Length change [m] and lever [m] of link ``j`` at joint coordinate ``q``."""
+    phi = paths.angle_offset[j] + paths.angle_sign[j] * q
+    s_rho_r0 = paths.sign[j] * paths.rho[j] * paths.r0[j]
+    if paths.has_max[j]:
+        dl = s_rho_r0 * (np.sin(phi - paths.phi_max[j]) - np.sin(paths.phi_ref[j] - paths.phi_max[j]))
+        lever = paths.r0[j] * np.cos(phi - paths.phi_max[j])
+        dl_dphi = s_rho_r0 * np.cos(phi - paths.phi_max[j])
+    else:
+        dl = s_rho_r0 * (phi - paths.phi_ref[j])
+        lever = paths.r0[j]
+        dl_dphi = s_rho_r0
+    return dl, lever, dl_dphi
+
+
+def _lever_sense(paths, engine, dt, l_now, l_new):
+    path_speeds(paths, engine, l_new)  # the speeds first, then the lengths beside them
+    for i in range(l_now.shape[0]):
+        l_now[i] = paths.l_rest[i]
+    for j in range(paths.muscle.shape[0]):
+        dl, _, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        l_now[paths.muscle[j]] += dl
+    for i in range(l_now.shape[0]):
+        l_new[i] = l_now[i] + l_new[i] * dt
+
+
+def _lever_apply(paths, engine, p, l_new, l_ce):
+    f = paths.f_scratch
+    for i in range(f.shape[0]):
+        f[i] = tension(p, i, l_new[i], l_ce[i])
+        if not f[i] <= DIVERGED_F_NORM * p[P_F_MAX, i]:
+            return i
+    for j in range(paths.muscle.shape[0]):
+        _, lever, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        engine.qfrc_applied[paths.dof_adr[j]] -= (paths.sign[j] * f[paths.muscle[j]] * lever
+                                                  * paths.angle_sign[j])
+    return -1
+
+
+def _lever_record(paths, engine, rec, row):
+    for i in range(rec.ten.shape[1]):
+        rec.ten[row, i] = paths.l_rest[i]
+    for j in range(paths.muscle.shape[0]):
+        dl, _, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        rec.ten[row, paths.muscle[j]] += dl
+    if rec.arm.shape[0] > 0:
+        for i in range(rec.arm.shape[1]):
+            for d in range(rec.arm.shape[2]):
+                rec.arm[row, i, d] = 0.0
+        for j in range(paths.muscle.shape[0]):
+            _, lever, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+            rec.arm[row, paths.muscle[j], paths.dof_adr[j]] -= (paths.sign[j] * lever
+                                                                * paths.angle_sign[j])
+
+
+def _lever_speeds(paths, engine, v_mtu):
+    for i in range(v_mtu.shape[0]):
+        v_mtu[i] = 0.0
+    for j in range(paths.muscle.shape[0]):
+        _, _, dl_dphi = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        v_mtu[paths.muscle[j]] += dl_dphi * paths.angle_sign[j] * engine.qvel[paths.dof_adr[j]]
+
+
+PATHS_SENSE[LeverPaths] = _lever_sense
+PATHS_SPEED[LeverPaths] = _lever_speeds
+PATHS_APPLY[LeverPaths] = _lever_apply
+PATHS_RECORD[LeverPaths] = _lever_record
+
+
+# --- control: open loop -----------------------------------------------------------------------
+
+
+class Schedule(NamedTuple):
+    """Open-loop excitations: ``rows`` has one row (held) or one row per step from step ``k0`` on
+    (row ``k - k0`` held over step ``k``); already clamped to [0, 1] by the caller."""
+
+    rows: NDArray[np.float64]
+    k0: int
+
+
+def _schedule_control(ctrl, k, engine, muscles, state):
+    row = ctrl.rows[min(k - ctrl.k0, ctrl.rows.shape[0] - 1)]
+    for i in range(state.u.shape[0]):
+        state.u[i] = row[i]
+    return 0
+
+
+CONTROLLERS[Schedule] = _schedule_control
+
+
+# --- other applied forces -----------------------------------------------------------------------
+
+
+class NoForces(NamedTuple):
+    """No applied forces besides the muscles'."""
+
+
+def _no_forces(forces, engine, k):
+    pass
+
+
+class SoftLimits(NamedTuple):
+    r"""Geyer & Herr 2010's soft joint limits on hinges (``docs/model.md`` §6).
+
+    Past a limit by ``dphi > 0`` [rad] a torque ``k dphi (1 + dphi_dot / w_max)`` [N m] pushes
+    back while that factor is positive. Its stiff damping part ``k dphi / w_max`` [N m s/rad] is
+    handed to MuJoCo as the joint's damping for the step (``dof_damping``), which MuJoCo's Euler
+    and implicit integrators integrate implicitly -- an explicit one blows up on a light foot;
+    the spring part is an applied force. Per limited joint ``j``: ``qpos_adr``, ``dof_adr``,
+    ``lower``/``upper`` [rad] (``-inf``/``inf`` for none), ``stiffness`` ``k`` [N m/rad],
+    ``w_max`` [rad/s] and ``damping`` [N m s/rad], the joint's own damping outside its limits.
+    """
+
+    qpos_adr: NDArray[np.int64]
+    dof_adr: NDArray[np.int64]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    stiffness: NDArray[np.float64]
+    w_max: NDArray[np.float64]
+    damping: NDArray[np.float64]
+
+
+@kernel(inline="always")
+def soft_limit(q, qdot, lower, upper, stiffness, w_max):
+    """``(spring, damping)``: the limit's torque toward the allowed range without its damping
+    [N m], and the damping coefficient [N m s/rad] that adds ``-damping * qdot``."""
+    if q > upper:
+        dphi = q - upper
+        direction = -1.0
+        rate = qdot
+    elif q < lower:
+        dphi = lower - q
+        direction = 1.0
+        rate = -qdot
+    else:
+        return 0.0, 0.0
+    if 1.0 + rate / w_max <= 0.0:
+        return 0.0, 0.0
+    return direction * stiffness * dphi, stiffness * dphi / w_max
+
+
+def _soft_limits(forces, engine, k):
+    for j in range(forces.qpos_adr.shape[0]):
+        dof = forces.dof_adr[j]
+        spring, damping = soft_limit(engine.qpos[forces.qpos_adr[j]], engine.qvel[dof],
+                                     forces.lower[j], forces.upper[j], forces.stiffness[j],
+                                     forces.w_max[j])
+        engine.qfrc_applied[dof] += spring
+        engine.dof_damping[dof] = forces.damping[j] + damping
+
+
+class ForcePair(NamedTuple):
+    """Two applied forces at once, ``first`` then ``rest`` (build longer lists with
+    :func:`force_list`)."""
+
+    first: Any
+    rest: Any
+
+
+def force_list(*kinds: Any) -> Any:
+    """Several applied-force kinds as one, applied in order (nested ForcePair kinds).
+
+    >>> force_list(NoForces(), NoForces())
+    ForcePair(first=NoForces(), rest=NoForces())
+    """
+    if not kinds:
+        return NoForces()
+    if len(kinds) == 1:
+        return kinds[0]
+    return ForcePair(kinds[0], force_list(*kinds[1:]))
+
+
+def _force_pair(forces, engine, k):
+    apply_forces(forces.first, engine, k)
+    apply_forces(forces.rest, engine, k)
+
+
+FORCES[NoForces] = _no_forces
+FORCES[SoftLimits] = _soft_limits
+FORCES[ForcePair] = _force_pair
+
+
+# --- termination ------------------------------------------------------------------------------
+
+
+class NoTermination(NamedTuple):
+    """The run goes to its end."""
+
+
+def _no_termination(term, engine, k):
+    return -1
+
+
+class QposBounds(NamedTuple):
+    """Condition ``c`` ends the run when ``qpos[index[c]]`` leaves ``[low[c], high[c]]`` (a fall:
+    a joint angle out of range, a hip below a height)."""
+
+    index: NDArray[np.int64]
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+
+
+def _qpos_bounds(term, engine, k):
+    for c in range(term.index.shape[0]):
+        q = engine.qpos[term.index[c]]
+        if not (term.low[c] <= q <= term.high[c]):
+            return c
+    return -1
+
+
+TERMINATIONS[NoTermination] = _no_termination
+TERMINATIONS[QposBounds] = _qpos_bounds
