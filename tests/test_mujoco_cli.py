@@ -148,3 +148,13 @@ def test_demo_module_names_its_outputs_without_running():
 
     assert callable(demo.arm_demo) and demo.DEMO_KEY == "rest"
     assert Path(mm.builtin_paths("planar_arm")[0]).read_text().count('<key name="rest"') == 1
+
+
+def test_a_diverging_run_exits_1_says_when_and_what_to_change_and_writes_nothing(mass_files,
+                                                                                  tmp_path):
+    out = tmp_path / "out"
+    res = CliRunner().invoke(run, [mass_files[0], "--muscles", mass_files[1], "--excitation",
+                                   "0.05", "--duration", "3", "--dt", "0.05", "--out", str(out)])
+    assert res.exit_code == 1, res.output
+    assert "diverged at t = 0.5 s" in res.output and "reduce dt (now 0.05 s)" in res.output
+    assert "Traceback" not in res.output and not out.exists()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 
 import click
@@ -94,7 +95,7 @@ def run(model: Path, table: Path, excitation: str, duration: float, dt: float | 
 
     import numpy as np
 
-    from myotendon.errors import MyotendonError
+    from myotendon.errors import MyotendonError, SimulationFailedWarning
     from myotendon.io import read_signal_csv
     from myotendon.mujoco.model import load
     from myotendon.mujoco.plots import save_figures
@@ -107,10 +108,14 @@ def run(model: Path, table: Path, excitation: str, duration: float, dt: float | 
         u = exc if isinstance(exc, float) else read_signal_csv(
             exc, mm.names, np.arange(n_steps + 1) * step, quantity="excitation", low=0.0,
             high=1.0)
-        result = mm.simulate(duration, u, dt=step, method=method, every=every, key=key,
-                             progress=n_steps > 20000)
-    except MyotendonError as e:  # a bad file, parameter or an unstable run: exit 1
+        with warnings.catch_warnings():  # a failed run is reported below, as an error
+            warnings.simplefilter("ignore", SimulationFailedWarning)
+            result = mm.simulate(duration, u, dt=step, method=method, every=every, key=key,
+                                 progress=n_steps > 20000)
+    except MyotendonError as e:  # a bad file or parameter: exit 1
         raise click.ClickException(str(e)) from None
+    if not result.success:  # diverged: nothing is written, and the message says what to change
+        raise click.ClickException(f"the run failed, no files written: {result.message}")
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [p.name for p in result.to_csv(out_dir)] + [p.name for p in result.to_sto(out_dir)]
