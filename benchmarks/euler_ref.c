@@ -1,4 +1,4 @@
-/* Reference explicit-Euler kernel of the Geyer-Herr muscle (gh2010 formulation, SPEC §1-§4),
+/* Reference explicit-Euler kernel of the Geyer-Herr muscle (gh2010 formulation, docs/model.md §1-§4),
  * written plainly in C over struct-of-arrays parameters; built with gcc -O3 by
  * benchmarks/kernel.py to give the ns-per-muscle-step figure that the Numba kernel is compared
  * with. The math is the same as myotendon.integrate.advance_euler (gh2010). */

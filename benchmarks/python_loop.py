@@ -2,7 +2,7 @@
 
 Per step, per muscle, on scalar Python floats with the :mod:`math` module only: no NumPy in the
 loop and no Numba. The math is that of :func:`myotendon.integrate.advance_euler` with the
-``gh2010`` formulation (SPEC §1-§4) and of ``euler_ref.c`` beside this file, written out the way
+``gh2010`` formulation (docs/model.md §1-§4) and of ``euler_ref.c`` beside this file, written out the way
 the seed's walkthrough reads: the velocity from the current state first, then
 ``l_ce += v_ce dt`` and ``a += (u - a) / tau dt`` (seed eqs. 6-7).
 

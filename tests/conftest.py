@@ -37,7 +37,7 @@ def vas(gh2010: MuscleSet) -> MuscleSet:
 
 
 def l_mtu_at_fibre(muscle, l_ce_norm: float, a: float, formulation: str = "gh2010") -> float:
-    """MTU length [m] whose static equilibrium puts the fibre at ``l_ce_norm`` [l_opt] (SPEC §1).
+    """MTU length [m] whose static equilibrium puts the fibre at ``l_ce_norm`` [l_opt] (docs/model.md §1).
 
     The tendon strain carries the fibre's static force: ``f_SE = a f_L + f_PE - f_BE`` (no BE in
     ``geyer2003``), so ``eps = eps_ref sqrt(f_SE)``. Where that force is not positive (a slack

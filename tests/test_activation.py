@@ -1,4 +1,4 @@
-"""Tests of ``myotendon.activation`` (SPEC §3): the rate, its exact update and ``tau_deact``."""
+"""Tests of ``myotendon.activation`` (docs/model.md §3): the rate, its exact update and ``tau_deact``."""
 
 from __future__ import annotations
 

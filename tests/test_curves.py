@@ -1,4 +1,4 @@
-"""Tests of ``myotendon.curves`` against the closed forms and check values of SPEC §2."""
+"""Tests of ``myotendon.curves`` against the closed forms and check values of docs/model.md §2."""
 
 from __future__ import annotations
 
@@ -24,15 +24,15 @@ from myotendon.curves import (
     tendon_force_derivative,
 )
 
-# SPEC §2 constants, written out here rather than read from the module under test.
+# docs/model.md §2 constants, written out here rather than read from the module under test.
 W, C, N, K = 0.56, math.log(0.05), 1.5, 5.0
 EPS_REF, EPS_PE, EPS_BE = 0.04, 0.56, 0.28
 SINGULAR = N + (N - 1.0) / (7.56 * K)
-"""Where the closed eccentric inverse blows up: 1.51323 (SPEC §2)."""
+"""Where the closed eccentric inverse blows up: 1.51323 (docs/model.md §2)."""
 
 
 def fv_closed(v: float, n: float = N, k: float = K) -> float:
-    """SPEC §2 force-velocity, branch by branch."""
+    """docs/model.md §2 force-velocity, branch by branch."""
     if v < 0.0:
         return 0.0 if v <= -1.0 else (1.0 + v) / (1.0 - k * v)
     if v <= 1.0:
@@ -41,7 +41,7 @@ def fv_closed(v: float, n: float = N, k: float = K) -> float:
 
 
 def fv_inv_closed(y: float, n: float = N, k: float = K) -> float:
-    """SPEC §2 inverse force-velocity, branch by branch."""
+    """docs/model.md §2 inverse force-velocity, branch by branch."""
     if y <= 1.0:
         return (y - 1.0) / (1.0 + k * y)
     if y <= n:
@@ -105,7 +105,7 @@ def test_force_velocity_inverse_closed_form_dense():
 
 
 def test_force_velocity_slopes_at_zero_are_the_models():
-    # SPEC §2: the slope jumps at v = 0, 1 + K = 6 from the left, (N - 1)(1 + 7.56 K) = 19.4 right
+    # docs/model.md §2: the slope jumps at v = 0, 1 + K = 6 from the left, (N - 1)(1 + 7.56 K) = 19.4 right
     h = 1e-7
     left = (float(force_velocity(0.0)) - float(force_velocity(-h))) / h
     right = (float(force_velocity(h)) - float(force_velocity(0.0))) / h

@@ -56,7 +56,7 @@ def test_isotonic_velocity_shape(isotonic_all):
     assert np.all(np.diff(v) > 0)                            # heavier load, slower shortening
     assert v[vas["load_norm"][order] == 1.0][0] == pytest.approx(0.0, abs=1e-6)
     assert np.all(v[vas["load_norm"][order] > 1.0] > 0)      # above F_max it lengthens
-    # SPEC §2 check value: f_V^-1(0.5) = -0.142857 at l_opt
+    # docs/model.md §2 check value: f_V^-1(0.5) = -0.142857 at l_opt
     assert v[np.isclose(vas["load_norm"][order], 0.5)][0] == pytest.approx(-0.142857, abs=2e-3)
 
 

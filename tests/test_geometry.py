@@ -422,7 +422,7 @@ def test_random_paths_give_finite_consistent_outputs(points, tension, centre):
     assert np.linalg.norm(tau) <= tension * np.linalg.norm(points[c] - centre) * (1 + 1e-12)
 
 
-# --- GH2010 lever functions (SPEC §6) ------------------------------------------------------------
+# --- GH2010 lever functions (docs/model.md §6) ------------------------------------------------------------
 
 
 @pytest.mark.parametrize("phi_max", [None, 1.2])

@@ -1,4 +1,4 @@
-"""Tests of ``myotendon.integrate``: accuracy, order and stability of the methods (SPEC §4, §5).
+"""Tests of ``myotendon.integrate``: accuracy, order and stability of the methods (docs/model.md §4, §5).
 
 The issue's step-excitation test: VAS at l_mtu = l_opt + l_slack, u = 0.01, then 1 from 0.1 s
 to 0.3 s, then 0.01 again, for 0.5 s, from the static equilibrium at a = 0.01. The error of a
@@ -150,7 +150,7 @@ def test_one_step_from_equilibrium_stays_there(gh2010, l_mtu_for, method, a):
 
 @pytest.mark.parametrize("dt", [1e-4, 1e-3, 1e-2])
 def test_implicit_at_zero_activation_is_spec_limit(vas, dt):
-    # SPEC §5: at a = 0, outside the BE range, l_ce_new = max(l_mtu - l_slack, l_ce - v_max l_opt dt)
+    # docs/model.md §5: at a = 0, outside the BE range, l_ce_new = max(l_mtu - l_slack, l_ce - v_max l_opt dt)
     m = vas[0]
     decay = activation_decay(vas.packed, dt)
     for l_ce0, slack_fibre in [(0.9, 0.7), (0.9, 0.89), (0.9, 0.95), (0.6, 0.55), (1.0, 0.3), (0.5, 0.99), (0.5, 0.3)]:

@@ -1,6 +1,6 @@
 """Tests of ``myotendon.mtu``: element forces, the fibre velocity and the static equilibrium.
 
-The residuals are computed here from the public curves of ``myotendon.curves`` (SPEC §1), not
+The residuals are computed here from the public curves of ``myotendon.curves`` (docs/model.md §1), not
 from the kernels under test.
 """
 
@@ -30,7 +30,7 @@ FORMS = ("gh2010", "geyer2003")
 
 
 def static_residual(m, l_mtu, l_ce, a, formulation):
-    """SPEC §1 static balance in units of F_max: ``f_SE + f_BE - (a f_L + f_PE)`` (no BE in 2003)."""
+    """docs/model.md §1 static balance in units of F_max: ``f_SE + f_BE - (a f_L + f_PE)`` (no BE in 2003)."""
     x = np.asarray(l_ce) / m.l_opt
     f_se = curves.tendon_force((l_mtu - np.asarray(l_ce) - m.l_slack) / m.l_slack, eps_ref=m.eps_ref)
     drive = a * curves.force_length(x, w=m.w, c=m.c) + curves.parallel_force(x, eps_pe=m.eps_pe)
@@ -70,7 +70,7 @@ def test_forces_are_the_spec_products(gh2010, rng, formulation):
 
 @pytest.mark.parametrize("formulation", FORMS)
 def test_forces_balance_at_the_explicit_fibre_velocity(gh2010, rng, formulation):
-    # v_ce from the inverse force-velocity relation makes F_SE = F_CE + F_PE - F_BE (SPEC §1)
+    # v_ce from the inverse force-velocity relation makes F_SE = F_CE + F_PE - F_BE (docs/model.md §1)
     checked = 0
     for _ in range(40):
         n = len(gh2010)
@@ -236,7 +236,7 @@ def test_equilibrium_solver_cost_is_bounded(gh2010, l_mtu_for):
 @pytest.mark.parametrize("fraction", [0.5, 0.99, 1.0])
 @pytest.mark.parametrize("a", [0.0, 0.5, 1.0])
 def test_geyer2003_with_slack_tendon_fails_loudly(gh2010, fraction, a):
-    # no buffer: with l_mtu <= l_slack no positive fibre length balances (SPEC §5)
+    # no buffer: with l_mtu <= l_slack no positive fibre length balances (docs/model.md §5)
     for m in gh2010:
         with pytest.raises(EquilibriumError, match=rf"muscle '{m.name}': no static equilibrium"):
             equilibrium(m, fraction * m.l_slack, a, formulation="geyer2003")

@@ -1,4 +1,4 @@
-"""Tests of ``myotendon.params``: the SPEC §7 bounds, MuscleSet, and where muscles are accepted."""
+"""Tests of ``myotendon.params``: the docs/model.md §7 bounds, MuscleSet, and where muscles are accepted."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ from myotendon.params import (
 
 BASE = dict(f_max=6000.0, l_opt=0.08, l_slack=0.23, v_max=12.0)
 
-# SPEC §7 ranges, written out independently of the module: field -> (low, high) open interval.
+# docs/model.md §7 ranges, written out independently of the module: field -> (low, high) open interval.
 SPEC_RANGES = {
     "f_max": (0.0, math.inf), "l_opt": (0.0, math.inf), "l_slack": (0.0, math.inf),
     "v_max": (0.0, math.inf), "w": (0.0, 1.0), "c": (-math.inf, 0.0), "n": (1.0, math.inf),

@@ -1,4 +1,4 @@
-"""Tests of ``myotendon.presets``: the GH2010 table of SPEC §7 and user TOML muscle files."""
+"""Tests of ``myotendon.presets``: the GH2010 table of docs/model.md §7 and user TOML muscle files."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from myotendon.params import MuscleSet
 from myotendon.presets import PRESETS, geyer_herr_2010, load_muscles, muscles_from_dict
 
-# SPEC §7, copied by hand: name, F_max [N], l_opt [m], v_max [l_opt/s], l_slack [m]
+# docs/model.md §7, copied by hand: name, F_max [N], l_opt [m], v_max [l_opt/s], l_slack [m]
 SPEC_TABLE = [
     ("SOL", 4000.0, 0.04, 6.0, 0.26),
     ("TA", 800.0, 0.06, 12.0, 0.24),

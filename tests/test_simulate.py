@@ -61,8 +61,8 @@ def test_sweep_implicit_is_finite_and_physical(sweep, dt):
     assert table.min() > 0.0   # the ramps keep every MTU length positive
     tr = simulate(ms, SWEEP_DURATION, dt, table, act, a0=act)
     _assert_sane(tr, ms)
-    # every step's Newton solve converged: the balance of SPEC §1 holds at the new state,
-    # except where the fibre shortens at v_max (f_V = 0, the closed a -> 0 case of SPEC §5)
+    # every step's Newton solve converged: the balance of docs/model.md §1 holds at the new state,
+    # except where the fibre shortens at v_max (f_V = 0, the closed a -> 0 case of docs/model.md §5)
     balance = np.abs(tr.f_se - (tr.f_ce + tr.f_pe - tr.f_be)) / ms.f_max
     v_norm = tr.v_ce / (ms.v_max * ms.l_opt)
     regular = v_norm > -1.0 + 1e-9
@@ -354,7 +354,7 @@ def test_runs_start_exactly_at_static_equilibrium(gh2010, method):
     tr = simulate(gh2010, 0.05, 1e-3, l_mtu, 1.0, method=method, a0=0.01)
     np.testing.assert_array_equal(tr.a[0], 0.01)
     np.testing.assert_array_equal(tr.l_ce[0], equilibrium(gh2010, l_mtu, 0.01))
-    # the explicit methods take v_ce from the state (SPEC §4): at equilibrium it is ~0
+    # the explicit methods take v_ce from the state (docs/model.md §4): at equilibrium it is ~0
     v_state = fiber_velocity(gh2010, l_mtu, tr.l_ce[0], 0.01)
     assert np.max(np.abs(v_state / (gh2010.v_max * gh2010.l_opt))) < 1e-9
     if method == "implicit":
@@ -362,7 +362,7 @@ def test_runs_start_exactly_at_static_equilibrium(gh2010, method):
     else:
         np.testing.assert_array_equal(tr.v_ce[0], v_state)
     np.testing.assert_array_equal(tr.l_mtu[0], l_mtu)
-    # a static state held stays exactly static under the implicit method (SPEC §4)
+    # a static state held stays exactly static under the implicit method (docs/model.md §4)
     if method == "implicit":
         held = simulate(gh2010, 0.05, 1e-3, l_mtu, 0.3, method=method)
         np.testing.assert_array_equal(held.v_ce, 0.0)

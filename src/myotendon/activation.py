@@ -1,6 +1,6 @@
-r"""Activation dynamics: excitation ``u`` -> activation ``a`` (SPEC §3, seed eq. 7).
+r"""Activation dynamics: excitation ``u`` -> activation ``a`` (docs/model.md §3).
 
-:math:`\dot a = (u - a)/\tau`, with ``tau = 0.01 s`` (the seed's ``c_a = 100 /s``); an optional
+:math:`\dot a = (u - a)/\tau`, with ``tau = 0.01 s`` (``c_a = 1/tau = 100 /s``); an optional
 separate deactivation time constant ``tau_deact`` applies while ``u < a``. ``u`` is clamped to
 ``[0, 1]`` at the boundary (see :func:`myotendon.simulate.simulate`), not here.
 
@@ -30,7 +30,7 @@ def activation_rate(u: float, a: float, tau: float, tau_deact: float) -> float:
 
 @kernel
 def activation_exact(u: float, a: float, dt: float, tau: float, tau_deact: float) -> float:
-    """Exact activation after ``dt`` [s] with ``u`` held: ``u + (a - u) exp(-dt / tau)`` (SPEC §4).
+    """Exact activation after ``dt`` [s] with ``u`` held: ``u + (a - u) exp(-dt / tau)`` (docs/model.md §4).
 
     With ``u`` held, ``a`` moves monotonically toward ``u`` and never crosses it, so the one time
     constant chosen at the start holds for the whole step.

@@ -102,7 +102,7 @@ def _out_option(default: str = "results") -> Callable:
 
 
 _FORMULATION = click.option("--formulation", type=click.Choice(list(FORMULATIONS)), default="gh2010",
-                            show_default=True, help="Force-balance formulation (SPEC §1).")
+                            show_default=True, help="Force-balance formulation (docs/model.md §1).")
 
 
 def _prepare_out(out: Path) -> Path:
@@ -438,7 +438,7 @@ def _signal(spec: str | None, ms, t, *, option: str, quantity: str, low: float, 
               help="Simulated time [s], in (0, 3600].")
 @click.option("--dt", type=_seconds(0.0, 0.01), default=1e-3, show_default=True, help="Time step [s], in (0, 0.01].")
 @click.option("--method", type=click.Choice(sorted(METHODS, key=lambda m: m != "implicit")), default="implicit",
-              show_default=True, help="Integration method (SPEC §4).")
+              show_default=True, help="Integration method (docs/model.md §4).")
 @click.option("--every", type=click.IntRange(1), default=1, show_default=True, help="Record every k-th step.")
 @_FORMULATION
 @_out_option()

@@ -1,4 +1,4 @@
-r"""Normalized element curves of the Geyer-Herr muscle model (SPEC §2).
+r"""Normalized element curves of the Geyer-Herr muscle model (docs/model.md §2).
 
 Every curve is written once, as a scalar compiled kernel (``f_l``, ``f_v``, ...) that the
 integration kernels call, with its derivative beside it for the Newton solvers. The public
@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon._jit import kernel, ufunc
 from myotendon._math import exp
 
-# Shape constants (SPEC §2); each is overridable per muscle in ``MuscleParams``.
+# Shape constants (docs/model.md §2); each is overridable per muscle in ``MuscleParams``.
 W = 0.56
 """Width of the force-length bell, in l_opt."""
 C = math.log(0.05)
@@ -90,7 +90,7 @@ def df_l(l_ce_norm: float, w: float, c: float) -> float:
 
 @kernel
 def f_v(v_norm: float, n: float, k: float) -> float:
-    r"""Force-velocity relation, GSB2003 eq. 3 with GH2010's extension (SPEC §2).
+    r"""Force-velocity relation, GSB2003 eq. 3 with GH2010's extension (docs/model.md §2).
 
     ``v_norm = v_ce / (v_max l_opt)``, lengthening positive. Shortening (``v < 0``):
     :math:`(1 + v)/(1 - K v)`, 0 at and beyond ``v = -1``. Lengthening (``0 <= v <= 1``):
@@ -123,7 +123,7 @@ def df_v(v_norm: float, n: float, k: float) -> float:
 
 @kernel
 def f_v_inv(f_v_norm: float, n: float, k: float) -> float:
-    r"""Inverse force-velocity relation (SPEC §2): the ``v_norm`` at which ``f_V = f_v_norm``.
+    r"""Inverse force-velocity relation (docs/model.md §2): the ``v_norm`` at which ``f_V = f_v_norm``.
 
     ``y <= 1``: :math:`(y - 1)/(1 + K y)` (``-1`` at ``y = 0``; arguments below 0 give ``-1``);
     ``1 < y <= N``: :math:`(y - 1)/(N - 1 - 7.56 K (y - N))`; ``y > N``: :math:`1 + (y - N)/100`.
@@ -174,7 +174,7 @@ def df_se(strain: float, eps_ref: float) -> float:
 def f_pe(l_ce_norm: float, eps_pe: float) -> float:
     r"""Parallel-elastic force shape, GH2010: :math:`((l - 1)/\varepsilon_{PE})^2` for ``l > 1``.
 
-    The normalized form of SPEC §2 (the seed's version mixes units). In the ``"gh2010"``
+    The normalized form of docs/model.md §2. In the ``"gh2010"``
     formulation the element force is this times ``f_V`` (see :mod:`myotendon.mtu`).
     """
     if l_ce_norm <= 1.0:

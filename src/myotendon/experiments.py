@@ -17,7 +17,7 @@ the analytic ones they should match.
 "Analytic" always means the model's own static or force-velocity relation evaluated with the
 kernels of :mod:`myotendon.curves` / :mod:`myotendon.mtu` at the *measured* state, never a
 quantity the simulation reports about itself. In the default ``"gh2010"`` formulation the
-parallel element is scaled by ``f_V`` (SPEC §1), so the fibre side of the balance is
+parallel element is scaled by ``f_V`` (docs/model.md §1), so the fibre side of the balance is
 ``F_max [f_V(v) (a f_L(l) + f_PE(l)) - f_BE(l)]``; in ``"geyer2003"`` it is
 ``F_max [a f_V(v) f_L(l) + f_PE(l)]``. At ``v = 0`` both are ``F_max (a f_L + f_PE)`` (the buffer
 is off above ``1 - w``).
@@ -296,7 +296,7 @@ def isometric(
     For each muscle, activation ``a`` and target fibre length ``x`` (in ``l_opt``), the MTU is
     held at the length where the static balance would put the fibre at ``x``
     (:func:`static_mtu_length`), starts at rest (``a = 0``, static equilibrium) and is excited
-    with ``u = a`` from ``t = 0``. The implicit method (SPEC §4) runs until the tendon force
+    with ``u = a`` from ``t = 0``. The implicit method (docs/model.md §4) runs until the tendon force
     changes slower than ``tol * F_max`` per second over 10 steps (or for ``max_duration`` s). The
     settled force is compared with :math:`F_{max} (a f_L(l) + f_{PE}(l))` at the *settled*
     fibre length ``l`` (minus ``f_BE`` in ``gh2010``, zero above ``1 - w``).
@@ -398,7 +398,7 @@ def force_clamp(p, form, a, l_see, l_ce0, dt, n_steps, out):
 
     With the tendon force held, the tendon length ``l_see[j]`` [m] is fixed, so
     ``l_mtu = l_ce + l_see`` and the fibre velocity follows from the force balance
-    (:func:`myotendon.mtu.v_ce_explicit`, SPEC §1). Column ``j`` of the packed parameters ``p``
+    (:func:`myotendon.mtu.v_ce_explicit`, docs/model.md §1). Column ``j`` of the packed parameters ``p``
     runs from ``l_ce0[j]`` at activation ``a[j]``; ``out`` (``(n_steps + 1, m)``) receives
     ``l_ce`` at every step.
     """
@@ -793,7 +793,7 @@ def twitch(
     The MTU is held at ``l_mtu`` (default: the length at which full excitation ``u`` puts the
     fibre at ``l_opt`` in static equilibrium); the muscle starts at rest (``a = 0``) and
     ``u`` is on from ``onset`` for ``pulse`` s (implicit method, step ``dt``; time 0 in the
-    traces is the onset). The activation follows :math:`\dot a = (u - a)/\tau` (SPEC §3): its
+    traces is the onset). The activation follows :math:`\dot a = (u - a)/\tau` (docs/model.md §3): its
     peak is :math:`u (1 - e^{-T/\tau})` and it falls to :math:`e^{-1}` of it after
     ``tau_deact``; the force lags it (the fibre must shorten to stretch the tendon).
 

@@ -6,7 +6,7 @@ unit directions. This module is plain geometry (NumPy and Numba kernels); it doe
 MuJoCo, and agrees with MuJoCo's spatial tendons through sites (``ten_length``,
 ``ten_velocity``, ``ten_J``), which the tests check.
 
-Sign convention (SPEC §6, DESIGN "Conventions")
+Sign convention (docs/model.md §6, DESIGN "Conventions")
 -----------------------------------------------
 * Tension ``F_M >= 0`` pulls. Lengthening speed is positive when the path lengthens.
 * A joint ``k`` with centre ``j_k`` separates a proximal (parent) side from a distal (child)
@@ -28,7 +28,7 @@ A path that crosses the same joint more than once has no single crossing segment
 
 References
 ----------
-Seed equations 8 (path length) and 9 (moment arm, with the typo corrected as in SPEC §6).
+The path length and the moment arm of docs/model.md §6.
 
 Examples
 --------
@@ -95,7 +95,7 @@ def _segment_length(points: NDArray, i: int) -> float:
 
 @kernel
 def path_length_kernel(points: NDArray, out: NDArray) -> None:
-    """Seed eq. 8, ``l_mtu = sum_i |P_{i+1} - P_i|``: ``points (n_paths, n_points, 3)`` in m,
+    """The path length ``l_mtu = sum_i |P_{i+1} - P_i|``: ``points (n_paths, n_points, 3)`` in m,
     writes ``out (n_paths,)`` in m."""
     for b in range(points.shape[0]):
         total = 0.0
@@ -153,7 +153,7 @@ def point_forces_kernel(points: NDArray, tension: float, out: NDArray) -> None:
 
 @kernel
 def moment_arm_vector_kernel(p_c: NDArray, s_c: NDArray, centre: NDArray, out: NDArray) -> None:
-    """Seed eq. 9 as corrected in SPEC §6, ``r_k = (P_c - j_k) x s_c / |s_c|``: all ``(3,)``
+    """The moment arm vector of docs/model.md §6, ``r_k = (P_c - j_k) x s_c / |s_c|``: all ``(3,)``
     in m, writes ``out (3,)`` in m. ``s_c = 0`` gives ``r_k = 0``."""
     length = _norm3(s_c[0], s_c[1], s_c[2])
     if not length > 0.0:
@@ -248,7 +248,7 @@ def _scalar_or_array(
 def path_length(points: ArrayLike) -> float | NDArray[np.float64]:
     r"""Length of a via-point path, :math:`l_{mtu} = \sum_i |P_{i+1} - P_i|`.
 
-    Seed eq. 8; SPEC §6.
+    docs/model.md §6.
 
     Parameters
     ----------
@@ -278,7 +278,7 @@ def path_length(points: ArrayLike) -> float | NDArray[np.float64]:
 def path_velocity(points: ArrayLike, point_velocities: ArrayLike) -> float | NDArray[np.float64]:
     r"""Lengthening speed of a path, :math:`\dot l_{mtu} = \sum_i u_i \cdot (v_{i+1} - v_i)`.
 
-    The time derivative of seed eq. 8 (SPEC §6), with :math:`u_i = s_i / |s_i|`. Positive when
+    The time derivative of the path length (docs/model.md §6), with :math:`u_i = s_i / |s_i|`. Positive when
     the path lengthens.
 
     Parameters
@@ -318,7 +318,7 @@ def path_velocity(points: ArrayLike, point_velocities: ArrayLike) -> float | NDA
 def segment_directions(points: ArrayLike) -> NDArray[np.float64]:
     r"""Unit directions of the segments, :math:`u_i = (P_{i+1} - P_i) / |P_{i+1} - P_i|`.
 
-    SPEC §6 (the ``s_i`` of seed eq. 8, normalized).
+    docs/model.md §6 (the segments ``s_i`` of the path, normalized).
 
     Parameters
     ----------
@@ -350,7 +350,7 @@ def segment_directions(points: ArrayLike) -> NDArray[np.float64]:
 def point_forces(points: ArrayLike, tension: float) -> NDArray[np.float64]:
     r"""Force of the muscle on each path point, :math:`F_i = F_M (u_i - u_{i-1})`.
 
-    The tension pulls every point toward its neighbours along the path (SPEC §6); the end
+    The tension pulls every point toward its neighbours along the path (docs/model.md §6); the end
     points have one term each (:math:`F_0 = F_M u_0`, :math:`F_{n-1} = -F_M u_{n-2}`). The
     forces sum to zero and so does their torque about any point: the muscle is internal to
     the system. Summed over the points of one body they are the muscle's load on that body.
@@ -390,7 +390,7 @@ def moment_arm_vector(
 
     .. math:: r_k = (P_c - j_k) \times \frac{s_c}{|s_c|}
 
-    Seed eq. 9 with its typo corrected (SPEC §6). ``s_c`` is the direction of the pull on the
+    The torque of docs/model.md §6. ``s_c`` is the direction of the pull on the
     distal side of the joint (from the distal point of the crossing segment toward the
     proximal one); then ``F_M r_k`` is the torque on the distal side, and for a hinge of unit
     axis ``e``, ``r_k · e = -dl_mtu/dq``.
@@ -429,7 +429,7 @@ def find_crossing_segment(
 ) -> int:
     """Index ``c`` of the segment that crosses the joint of ``child_body``.
 
-    SPEC §6: the segment ``s_c`` of eq. 9 has one end on each side of the joint. The distal
+    docs/model.md §6: the segment ``s_c`` of eq. 9 has one end on each side of the joint. The distal
     side is ``child_body`` and, if ``body_parent`` is given, every body below it in the tree;
     the proximal side is everything else.
 
@@ -511,7 +511,7 @@ def joint_torque(
 ) -> NDArray[np.float64] | float:
     r"""Torque of the muscle on the body distal to a joint, :math:`\tau_k = F_M\, r_k`.
 
-    Seed eq. 9, corrected as in SPEC §6, with :math:`r_k = (P_c - j_k) \times s_c / |s_c|`
+    The torque of docs/model.md §6, with :math:`r_k = (P_c - j_k) \times s_c / |s_c|`
     and :math:`s_c = P_c - P_{c+1}` (the pull on the distal side, toward the origin). About a
     hinge of axis ``e`` it returns :math:`F_M\, r_k \cdot e = -F_M\, dl_{mtu}/dq`, the
     generalized force on the joint coordinate.
@@ -560,7 +560,7 @@ def moment_arm(
 ) -> float:
     r"""Moment arm of the path about a hinge, :math:`r_k \cdot e = -dl_{mtu}/dq`.
 
-    Seed eq. 9, corrected as in SPEC §6 (see :func:`joint_torque` for ``r_k``); positive where
+    The moment arm of docs/model.md §6 (see :func:`joint_torque` for ``r_k``); positive where
     tension increases the joint coordinate ``q`` (the rotation of the distal body about ``e``).
 
     Parameters
@@ -601,12 +601,12 @@ def _moment_arm_vector(
     return out
 
 
-# --- GH2010's joint-angle lever functions (SPEC §6), an alternative to via points ---------------
+# --- GH2010's joint-angle lever functions (docs/model.md §6), an alternative to via points ---------------
 
 
 def lever_length_change(phi: ArrayLike, r0: float, rho: float, phi_ref: float,
                         phi_max: float | None = None, sign: float = 1.0) -> NDArray[np.float64]:
-    r"""MTU length change [m] of a GH2010 muscle at joint angle ``phi`` [rad] (SPEC §6).
+    r"""MTU length change [m] of a GH2010 muscle at joint angle ``phi`` [rad] (docs/model.md §6).
 
     Ankle and knee (``phi_max`` given):
     :math:`\Delta l = s\,\rho\,r_0\,[\sin(\varphi - \varphi_{max}) - \sin(\varphi_{ref} - \varphi_{max})]`;
@@ -628,7 +628,7 @@ def lever_length_change(phi: ArrayLike, r0: float, rho: float, phi_ref: float,
 
 def lever_arm(phi: ArrayLike, r0: float, phi_max: float | None = None) -> NDArray[np.float64]:
     """GH2010 lever [m] at joint angle ``phi`` [rad]: ``r0 cos(phi - phi_max)``, or ``r0`` for the
-    hip (``phi_max=None``) (SPEC §6).
+    hip (``phi_max=None``) (docs/model.md §6).
 
     >>> float(lever_arm(0.3, r0=0.05, phi_max=0.3))
     0.05
@@ -646,7 +646,7 @@ def lever_torque(tension: ArrayLike, phi: ArrayLike, r0: float, phi_max: float |
 
     The muscle pulls against the direction that lengthens it; with ``rho = 1`` this is the
     virtual-work torque ``-F d(Δl)/dphi``, and with ``rho < 1`` the lever, not the length
-    change, sets it (SPEC §6: ``rho`` scales only the length change).
+    change, sets it (docs/model.md §6: ``rho`` scales only the length change).
 
     >>> float(lever_torque(1000.0, 0.0, r0=0.05, sign=1.0))
     -50.0

@@ -1,9 +1,9 @@
-r"""Time integration of the muscle state ``(a, l_ce)`` (SPEC §4).
+r"""Time integration of the muscle state ``(a, l_ce)`` (docs/model.md §4).
 
 Methods, chosen by name (:data:`METHODS`):
 
 ``"euler"``
-    The seed's explicit Euler (seed eq. 6b): the velocity from the current state, then
+    The classic explicit Euler: the velocity from the current state, then
     ``l_ce += v_ce dt`` and ``a += da/dt dt``. Cheap and faithful; unstable at large ``dt`` or low
     activation.
 ``"rk4"``
@@ -77,7 +77,7 @@ def _unit(a):
 
 @kernel(inline="always")
 def advance_euler(p, form, dt, u, l_mtu_new, a, l_ce, v_ce):
-    """One explicit Euler step of every muscle (seed eq. 6b): velocity first, then update."""
+    """One explicit Euler step of every muscle: velocity first, then update."""
     for i in range(a.shape[0]):
         a_new = _unit(a[i] + dt * activation_rate(u[i], a[i], p[P_TAU, i], p[P_TAU_DEACT, i]))
         l_new = _floor(p, i, l_ce[i] + dt * v_ce[i])
@@ -119,13 +119,13 @@ def advance_rk4(p, form, dt, u, l_mtu, l_mtu_new, a, l_ce, v_ce):
 
 @kernel(inline="always")
 def implicit_bracket(p, i, form, dt, a_new, l_ce, l_mtu_new):
-    """Bracket of the backward-Euler fibre length (SPEC §4, §5): ``(lo, hi, inv_h, closed)``.
+    """Bracket of the backward-Euler fibre length (docs/model.md §4, §5): ``(lo, hi, inv_h, closed)``.
 
     The bracket is ``[l_ce - v_max l_opt dt, l_taut]``: at its low end the fibre shortens at
     ``v_max`` and ``f_V = 0``, so ``R >= 0``; ``l_taut`` is the length at which the tendon is slack
     and the buffer off, so ``R <= 0`` (``gh2010``). ``geyer2003`` clamps ``v_norm`` to ``[-1, 1]``
     as its explicit relation does. ``closed`` is ``-1`` or ``1`` where the answer is ``lo`` or
-    ``hi`` itself, SPEC §5's ``a = 0`` limits (shortening at ``v_max`` while slack, or just taut),
+    ``hi`` itself, docs/model.md §5's ``a = 0`` limits (shortening at ``v_max`` while slack, or just taut),
     and 0 where Newton must find it; ``inv_h = 1 / (v_max l_opt dt)``.
     """
     if form == GH2010:
@@ -159,7 +159,7 @@ def _bracket_geyer2003(p, i, dt, a_new, l_ce, l_mtu_new):
 
 @kernel
 def implicit_l_ce(p, i, form, dt, a_new, l_ce, v_guess, l_mtu_new):
-    """Backward-Euler fibre length [m] at the end of a step (SPEC §4, §5), on the bracket of
+    """Backward-Euler fibre length [m] at the end of a step (docs/model.md §4, §5), on the bracket of
     :func:`implicit_bracket`; ``v_guess`` [m/s] starts Newton."""
     lo, hi, inv_h, closed = implicit_bracket(p, i, form, dt, a_new, l_ce, l_mtu_new)
     if closed != 0:

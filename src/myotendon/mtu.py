@@ -1,16 +1,16 @@
-r"""One muscle-tendon unit: element forces, the fibre velocity and the static equilibrium (SPEC §1, §5).
+r"""One muscle-tendon unit: element forces, the fibre velocity and the static equilibrium (docs/model.md §1, §5).
 
 The compiled kernels take the packed parameter array ``p`` (shape ``(N_PARAMS, n_muscles)``, see
 :mod:`myotendon.params`) and a muscle index ``i``; they never raise, and report failure as a
 status code. The public functions below them validate once, broadcast over muscles and raise.
 
-Formulations (SPEC §1), chosen by name:
+Formulations (docs/model.md §1), chosen by name:
 
 ``"gh2010"`` (default): :math:`F_{SE} = F_{CE} + F_{PE} - F_{BE}` with the parallel element scaled
 by :math:`f_V` and a buffer element, so the balance solved for the velocity is
 :math:`f_{SE} + f_{BE} = f_V(v)\,(a f_L + f_{PE})`.
 
-``"geyer2003"`` (the seed's recursive relation): :math:`F_{SE} = F_{CE} + F_{max} f_{PE}`, no
+``"geyer2003"`` (Geyer, Seyfarth & Blickhan 2003): :math:`F_{SE} = F_{CE} + F_{max} f_{PE}`, no
 buffer, :math:`v = f_V^{-1}((f_{SE} - f_{PE}) / (a f_L))` with the argument clamped to ``[0, N]``.
 
 >>> from myotendon.presets import geyer_herr_2010
@@ -70,14 +70,14 @@ It keeps ``v_ce`` finite when ``a f_L + f_PE`` vanishes. The explicit methods st
 down to ``a = 1e-6`` at dt = 0.1 ms (measured: tendon-force error below 2e-5 F_max against the
 implicit method at 10 us, fibre at 0.5-0.9 l_opt); at ``a = 0`` with ``l_ce <= l_opt`` the
 relation itself is singular and they overshoot the fibre by many ``l_opt`` in one step while
-the tendon is slack (see :data:`EXPLICIT_A_MIN`). The implicit method does not use it (SPEC §5)."""
+the tendon is slack (see :data:`EXPLICIT_A_MIN`). The implicit method does not use it (docs/model.md §5)."""
 
 EXPLICIT_A_MIN = 1e-6
 """Smallest activation at which ``"euler"`` and ``"rk4"`` are documented safe; below it
 :func:`myotendon.simulate.simulate` warns and points to ``"implicit"``."""
 
 L_CE_MIN_NORM = 1e-9
-"""Numerical floor on ``l_ce / l_opt``: fibre lengths are kept positive (SPEC §5)."""
+"""Numerical floor on ``l_ce / l_opt``: fibre lengths are kept positive (docs/model.md §5)."""
 
 EQ_OK, EQ_NO_ROOT, EQ_MAX_ITER = 0, 1, 2
 EQ_MESSAGES = {
@@ -112,14 +112,14 @@ def formulation_code(formulation: str) -> int:
 
 @kernel(inline="always")
 def strain(p, i, l_mtu, l_ce):
-    """Tendon strain ``(l_mtu - l_ce - l_slack) / l_slack`` (SPEC §1), dimensionless."""
+    """Tendon strain ``(l_mtu - l_ce - l_slack) / l_slack`` (docs/model.md §1), dimensionless."""
     l_slack = p[P_L_SLACK, i]
     return (l_mtu - l_ce - l_slack) / l_slack
 
 
 @kernel
 def tension(p, i, l_mtu, l_ce):
-    """Tendon force ``F_SE = F_max f_SE((l_mtu - l_ce - l_slack) / l_slack)`` [N] (SPEC §1), which
+    """Tendon force ``F_SE = F_max f_SE((l_mtu - l_ce - l_slack) / l_slack)`` [N] (docs/model.md §1), which
     is the muscle force ``F_M``."""
     return p[P_F_MAX, i] * f_se(strain(p, i, l_mtu, l_ce), p[P_EPS_REF, i])
 
@@ -127,7 +127,7 @@ def tension(p, i, l_mtu, l_ce):
 @kernel(inline="always")
 def taut_length(p, i, form, l_mtu):
     """Longest fibre [m] at which the balance can still pull: beyond it the tendon is slack and
-    (``gh2010``) the buffer is off, so ``R <= 0``. The upper end of every bracket (SPEC §5)."""
+    (``gh2010``) the buffer is off, so ``R <= 0``. The upper end of every bracket (docs/model.md §5)."""
     # parameters first, before the branch (see v_ce_explicit)
     x_slack = l_mtu - p[P_L_SLACK, i]
     x_buffer = (1.0 - p[P_W, i]) * p[P_L_OPT, i]
@@ -136,7 +136,7 @@ def taut_length(p, i, form, l_mtu):
 
 @kernel
 def forces(p, i, form, l_mtu, l_ce, v_ce, a):
-    """Element forces ``(F_CE, F_PE, F_BE, F_SE)`` in N from the state (SPEC §1).
+    """Element forces ``(F_CE, F_PE, F_BE, F_SE)`` in N from the state (docs/model.md §1).
 
     ``l_mtu``, ``l_ce`` in m, ``v_ce`` in m/s (lengthening positive), ``a`` in [0, 1].
     """
@@ -157,7 +157,7 @@ def forces(p, i, form, l_mtu, l_ce, v_ce, a):
 
 @kernel(inline="always")
 def v_ce_explicit(p, i, form, a, l_mtu, l_ce):
-    """Fibre velocity [m/s] from the inverse force-velocity relation (SPEC §1, seed eq. 6).
+    """Fibre velocity [m/s] from the inverse force-velocity relation (docs/model.md §1).
 
     ``gh2010``: ``v = v_max l_opt f_V^-1((f_SE + f_BE) / (a f_L + f_PE))``; ``geyer2003``:
     ``v = v_max l_opt f_V^-1(clamp((f_SE - f_PE) / (a f_L), 0, N))``. The denominator is floored
@@ -190,7 +190,7 @@ def balance_residual(p, i, form, l_mtu, a, l_ce, l_ce_old, inv_h):
     """Force balance ``R`` (units of F_max) at fibre length ``l_ce`` and its derivative [1/m].
 
     The fibre velocity is the backward difference ``v_norm = (l_ce - l_ce_old) * inv_h`` with
-    ``inv_h = 1 / (dt v_max l_opt)`` (SPEC §4); ``inv_h = 0`` gives the static balance (``v = 0``).
+    ``inv_h = 1 / (dt v_max l_opt)`` (docs/model.md §4); ``inv_h = 0`` gives the static balance (``v = 0``).
     ``gh2010``: ``R = f_SE + f_BE - f_V (a f_L + f_PE)``; ``geyer2003``:
     ``R = f_SE - f_V a f_L - f_PE``. ``R`` falls as ``l_ce`` grows wherever the model is regular.
     """
@@ -269,7 +269,7 @@ def solve_balance(p, i, form, l_mtu, a, l_ce_old, inv_h, lo, hi, x0, r_tol):
     Newton steps that leave the bracket or shrink it too slowly are replaced by bisection, so
     it always converges; of several roots it finds the one at the lowest sign change when the
     residual is flat (``R = 0`` on an interval only happens at ``a = 0``, and there the lowest
-    point is the limit of small ``a``, SPEC §5). Returns ``(l_ce, iterations, status)``.
+    point is the limit of small ``a``, docs/model.md §5). Returns ``(l_ce, iterations, status)``.
     """
     x, dx_old = newton_start(lo, hi, x0)
     x_tol = _X_TOL * p[P_L_OPT, i]
@@ -283,7 +283,7 @@ def solve_balance(p, i, form, l_mtu, a, l_ce_old, inv_h, lo, hi, x0, r_tol):
 
 @kernel
 def equilibrium_kernel(p, i, form, l_mtu, a):
-    """Static equilibrium fibre length [m] at ``v = 0`` (SPEC §5): ``(l_ce, iterations, status)``.
+    """Static equilibrium fibre length [m] at ``v = 0`` (docs/model.md §5): ``(l_ce, iterations, status)``.
 
     The bracket runs from a vanishing fibre (where the buffer, or the stretched tendon in
     ``geyer2003``, makes ``R > 0``) to the length at which the tendon goes slack and the buffer
@@ -309,7 +309,7 @@ def equilibrium_kernel(p, i, form, l_mtu, a):
 
 def equilibrium(muscles: MusclesLike, l_mtu: ArrayLike, a: ArrayLike, *,
                 formulation: str = "gh2010") -> NDArray[np.float64]:
-    """Static equilibrium fibre lengths [m], shape ``(n_muscles,)`` (SPEC §5).
+    """Static equilibrium fibre lengths [m], shape ``(n_muscles,)`` (docs/model.md §5).
 
     ``l_mtu`` [m] and ``a`` may be scalars or arrays of shape ``(n_muscles,)``. The root is
     bracketed and the residual is below 1e-12 F_max; where there is none (e.g. ``geyer2003`` with

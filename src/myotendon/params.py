@@ -1,6 +1,6 @@
 """Muscle parameters: one muscle (:class:`MuscleParams`) and a set of them as arrays (:class:`MuscleSet`).
 
-Parameters are checked once, here, against the ranges of SPEC §7; the compiled kernels receive
+Parameters are checked once, here, against the ranges of docs/model.md §7; the compiled kernels receive
 a packed, read-only ``float64`` array of shape ``(N_PARAMS, n_muscles)`` (muscle on the last
 axis, one row per parameter, rows named by the ``P_*`` indices below) and never check again.
 
@@ -51,7 +51,7 @@ def _p(unit: str, low: float, high: float, doc: str, *, default=dataclasses.MISS
 
 @dataclass(frozen=True)
 class MuscleParams:
-    """Parameters of one Geyer-Herr muscle-tendon unit (SPEC §2, §3, §7). SI units.
+    """Parameters of one Geyer-Herr muscle-tendon unit (docs/model.md §2, §3, §7). SI units.
 
     ``eps_pe``, ``eps_be`` and ``tau_deact`` default to ``w``, ``w / 2`` and ``tau`` (GH2010),
     resolved at construction, so the stored value is always a number.
@@ -152,7 +152,7 @@ MusclesLike = Union["MuscleSet", MuscleParams, Sequence[MuscleParams]]
 
 
 class MuscleSet:
-    """An immutable set of muscles stored as one packed array (SPEC §7; DESIGN principle 1).
+    """An immutable set of muscles stored as one packed array (docs/model.md §7; DESIGN principle 1).
 
     ``array`` has shape ``(N_PARAMS, n_muscles)``; ``muscles["VAS"]`` gives one muscle's
     :class:`MuscleParams`, ``muscles.select([...])`` a smaller set, ``muscles.f_max`` (and every

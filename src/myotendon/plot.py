@@ -85,7 +85,7 @@ def _panel_label(ax, text: str) -> None:
 
 
 def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
-    """The element curves of one muscle (SPEC §2) and its static MTU force-length relation.
+    """The element curves of one muscle (docs/model.md §2) and its static MTU force-length relation.
 
     Panels: (a) ``f_L``, ``f_PE``, ``f_BE`` against ``l_ce / l_opt``; (b) ``f_V`` against
     ``v_ce / (v_max l_opt)``; (c) ``f_SE`` against tendon strain; (d) the static tendon force

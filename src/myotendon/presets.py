@@ -89,7 +89,7 @@ def load_muscles(path: str | os.PathLike[str]) -> MuscleSet:
 
 
 def geyer_herr_2010() -> MuscleSet:
-    """The seven leg muscles of Geyer & Herr 2010 (SPEC §7), from ``data/geyer_herr_2010.toml``."""
+    """The seven leg muscles of Geyer & Herr 2010 (docs/model.md §7), from ``data/geyer_herr_2010.toml``."""
     text = resources.files("myotendon.data").joinpath("geyer_herr_2010.toml").read_text("utf-8")
     return muscles_from_dict(tomllib.loads(text), "geyer_herr_2010.toml")
 

@@ -1,4 +1,4 @@
-"""The ``"reference"`` integrator: SciPy's Radau at tight tolerances (SPEC §4), for validation.
+"""The ``"reference"`` integrator: SciPy's Radau at tight tolerances (docs/model.md §4), for validation.
 
 It integrates the explicit right-hand side ``(da/dt, v_ce)`` of all muscles together, piece by
 piece between the step times where the held excitation changes, and evaluates the dense output

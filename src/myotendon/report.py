@@ -56,7 +56,7 @@ CURVE_UNITS = {"l_ce_norm": "l_opt", "f_l": "1", "f_pe": "1", "f_be": "1", "v_no
 
 
 def curve_key_points(m: MuscleParams) -> dict[str, float]:
-    """The curves' defining values for muscle ``m`` (SPEC §2): 1, 0.05, 0, 1, N, 1, 1, 1."""
+    """The curves' defining values for muscle ``m`` (docs/model.md §2): 1, 0.05, 0, 1, N, 1, 1, 1."""
     return {
         "f_L(1)": float(curves.force_length(1.0, w=m.w, c=m.c)),
         "f_L(1+w)": float(curves.force_length(1.0 + m.w, w=m.w, c=m.c)),
@@ -245,7 +245,7 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     step("presets", t0, "curves")
 
     t0 = time.perf_counter()
-    sec = _Section("Element curves", "The normalized curves every muscle shares (SPEC §2), and what they "
+    sec = _Section("Element curves", "The normalized curves every muscle shares (docs/model.md §2), and what they "
                    "make of a whole muscle-tendon unit (`myotendon curves --muscle NAME`).")
     for name in curve_muscles:
         if name not in ms:

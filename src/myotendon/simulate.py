@@ -153,7 +153,7 @@ def check_length(name: str, arr: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def check_excitation(name: str, arr: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Excitations must be finite; they are clamped to [0, 1] (SPEC §3)."""
+    """Excitations must be finite; they are clamped to [0, 1] (docs/model.md §3)."""
     if not np.all(np.isfinite(arr)):
         raise bad(name, "finite (it is clamped to [0, 1])", arr[~np.isfinite(arr)].flat[0].item())
     return np.clip(arr, 0.0, 1.0)
@@ -185,8 +185,8 @@ def simulate(
     array at the step times ``k dt`` (``u`` held over each step, ``l_mtu`` linear between
     samples) or a callable ``t -> (n,)``; ``u`` is clamped to [0, 1]. ``n_steps =
     ceil(duration / dt)``. The initial state defaults to ``a = u(0)`` and the static equilibrium
-    at ``l_mtu(0)`` (SPEC §5). ``method`` is one of ``"implicit"`` (default), ``"euler"``,
-    ``"rk4"``, ``"bdf2"``, ``"reference"`` (SPEC §4); ``formulation`` ``"gh2010"`` or ``"geyer2003"``.
+    at ``l_mtu(0)`` (docs/model.md §5). ``method`` is one of ``"implicit"`` (default), ``"euler"``,
+    ``"rk4"``, ``"bdf2"``, ``"reference"`` (docs/model.md §4); ``formulation`` ``"gh2010"`` or ``"geyer2003"``.
 
     ``record`` limits the stored fields (default: all of :data:`~myotendon.trajectory.FIELDS`);
     ``every`` stores every k-th step only (the first step always). ``progress`` shows a bar.
@@ -211,7 +211,7 @@ def simulate(
         l_ce = equilibrium(ms, l_start, a, formulation=formulation).copy()
     else:
         l_ce = column("l_ce0", l_ce0, n, low=0.0, low_ok=False).copy()
-    # the explicit methods take the velocity from the state (SPEC §4); the implicit ones use it
+    # the explicit methods take the velocity from the state (docs/model.md §4); the implicit ones use it
     # as a Newton guess and BDF2's history, and a balanced start is at rest
     implicit_start = l_ce0 is None and method in ("implicit", "bdf2")
     v_ce = np.zeros(n) if implicit_start else velocities(ms.packed, form, l_start, l_ce, a)
@@ -268,7 +268,7 @@ def simulate(
 
 
 def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:
-    """A safety net, never expected to fire inside the documented domain (SPEC §5): a
+    """A safety net, never expected to fire inside the documented domain (docs/model.md §5): a
     non-finite state stops the run with the muscle, the time and the value named."""
     for name, arr in (("a", a), ("l_ce", l_ce), ("v_ce", v_ce)):
         bad_at = np.flatnonzero(~np.isfinite(arr))

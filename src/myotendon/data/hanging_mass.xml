@@ -3,7 +3,7 @@
   scene of benchmarks/coupled.py (which builds n copies of it side by side).
 
   Numbers: the muscle is Geyer & Herr (2010)'s gastrocnemius (GAS: F_max 1500 N, l_opt 0.05 m,
-  l_slack 0.40 m, v_max 12 l_opt/s; Table I, SPEC §7), see hanging_mass_muscles.toml. The path
+  l_slack 0.40 m, v_max 12 l_opt/s; Table I, docs/model.md §7), see hanging_mass_muscles.toml. The path
   runs from a ceiling site at z = 1 m to a site 0.05 m above the centre of the mass (at z = 0.5 m), so at qpos0 its length
   is l_opt + l_slack = 0.45 m. The 20 kg mass weighs 196 N, 13 % of F_max, so the muscle lifts
   it at moderate excitation. Timestep 1 ms, MuJoCo's default Euler integrator. The slide range

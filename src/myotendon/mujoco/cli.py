@@ -69,7 +69,7 @@ def _excitation_value(text: str) -> float | Path:
               help="Time step [s] (default: the model's timestep).")
 @click.option("--method", type=click.Choice(["implicit", "bdf2", "euler", "rk4"]),
               default="implicit",
-              show_default=True, help="Muscle integrator (SPEC §4).")
+              show_default=True, help="Muscle integrator (docs/model.md §4).")
 @click.option("--every", type=click.IntRange(min=1), default=1, show_default=True,
               help="Record every N-th step.")
 @click.option("--key", default=None, metavar="NAME",

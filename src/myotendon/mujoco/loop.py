@@ -5,7 +5,7 @@ Coupling scheme, per step of length ``dt`` from ``t_k`` to ``t_{k+1}``
 1. ``mj_step1``: MuJoCo's position and velocity stages at ``t_k``; now ``ten_length`` ``L_k``
    and ``ten_velocity`` ``V_k`` of every muscle's tendon are current.
 2. The muscles are advanced from ``t_k`` to ``t_{k+1}`` by
-   :func:`myotendon.integrate.advance` (implicit by default, SPEC §4; ``"bdf2"`` through
+   :func:`myotendon.integrate.advance` (implicit by default, docs/model.md §4; ``"bdf2"`` through
    :func:`myotendon.integrate.advance_bdf2` with its one-step history), with the excitation
    ``u_k`` held over the step and the end-of-step length predicted as
    ``l_mtu_{k+1} = L_k + V_k dt`` (the implicit method solves the force balance at that length).
@@ -13,7 +13,7 @@ Coupling scheme, per step of length ``dt`` from ``t_k`` to ``t_{k+1}``
    actuator's positive force lengthens its tendon, so a pull is negative).
 4. ``mj_step2``: actuation, accelerations and MuJoCo's integrator; the actuator applies
    ``-F_SE`` along the tendon, i.e. ``qfrc = F_SE * moment_arm`` on every joint the path crosses
-   (SPEC §6, eq. 9).
+   (docs/model.md §6, eq. 9).
 
 Why this scheme: the tension that drives the skeleton over the step is the one the implicit
 muscle step produced for the length the tendon is heading to, so the stiff part (the fibre's

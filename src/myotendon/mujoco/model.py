@@ -263,7 +263,7 @@ class MusculoskeletalModel:
         return lengths, arms, single
 
     def lengths(self, qpos: ArrayLike | None = None) -> NDArray[np.float64]:
-        """Muscle-tendon lengths [m] at a pose (seed eq. 8; MuJoCo's ``ten_length``).
+        """Muscle-tendon lengths [m] at a pose (MuJoCo's ``ten_length``).
 
         ``qpos`` is ``(nq,)`` (default: the model's ``qpos0``) giving shape ``(n_muscles,)``,
         or ``(n_poses, nq)`` giving ``(n_poses, n_muscles)``.
@@ -274,7 +274,7 @@ class MusculoskeletalModel:
     def moment_arms(self, qpos: ArrayLike | None = None) -> NDArray[np.float64]:
         """Moment arms [m] (rad-based; m for slide dofs, dimensionless), ``-dL/dq`` per dof.
 
-        SPEC §6 sign: positive where tension increases the coordinate; a muscle of tension
+        docs/model.md §6 sign: positive where tension increases the coordinate; a muscle of tension
         ``F`` applies the generalized force ``F * moment_arms(q)[i]``. Shape
         ``(n_muscles, n_dof)`` for ``qpos`` of shape ``(nq,)`` (default ``qpos0``), or
         ``(n_poses, n_muscles, n_dof)``. Computed by MuJoCo (``ten_J``), which includes wrapping;
@@ -324,17 +324,17 @@ class MusculoskeletalModel:
         dt : float, optional
             Time step [s]; default the model's ``timestep``. MuJoCo and the muscles share it.
         method : str
-            Muscle integrator (SPEC §4): ``"implicit"`` (default), ``"bdf2"``, ``"euler"`` or
+            Muscle integrator (docs/model.md §4): ``"implicit"`` (default), ``"bdf2"``, ``"euler"`` or
             ``"rk4"``.
         formulation : str
-            ``"gh2010"`` (default) or ``"geyer2003"`` (SPEC §1).
+            ``"gh2010"`` (default) or ``"geyer2003"`` (docs/model.md §1).
         qpos0, qvel0 : array_like, optional
             Initial pose and velocity; default the model's ``qpos0`` and rest.
         key : str, optional
             Start from this keyframe of the model instead (its ``qpos`` and ``qvel``).
         a0 : array_like, optional
             Initial activation; default the excitation at ``t = 0``. Every muscle starts in
-            static equilibrium (SPEC §5) at the length MuJoCo gives at the initial pose.
+            static equilibrium (docs/model.md §5) at the length MuJoCo gives at the initial pose.
         every : int
             Record every ``every``-th step (the first always).
         moment_arms : bool

@@ -122,7 +122,7 @@ def plot_moment_arms(result: SimulationResult) -> Figure:
     """Moment arm ``-dL/dq`` of every muscle about every dof it crosses, over time.
 
     Rotational dofs in cm, slide dofs dimensionless; positive where tension increases the
-    coordinate (SPEC §6).
+    coordinate (docs/model.md §6).
     """
     if result.moment_arms is None:
         raise ValueError("moment arms were not recorded; simulate(..., moment_arms=True)")

@@ -45,7 +45,7 @@ class SimulationResult:
         muscle state was solved at (see :mod:`myotendon.mujoco.loop`).
     moment_arms : ndarray (n_rec, n_muscles, nv) or None
         ``-dL/dq`` [m per rad, or dimensionless for slides] of each muscle about each dof, at
-        each recorded time; positive where tension increases the coordinate (SPEC §6).
+        each recorded time; positive where tension increases the coordinate (docs/model.md §6).
     tendon_length : ndarray (n_rec, n_muscles)
         MuJoCo's ``ten_length`` at the recorded poses [m].
     meta : dict
