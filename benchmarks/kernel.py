@@ -46,8 +46,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from myotendon.activation import activation_decay
-from myotendon.integrate import METHODS, start_history
+from myotendon.integrate import SPECS
 from myotendon.mtu import FORMULATIONS, equilibrium
 from myotendon.params import P_L_OPT, MuscleSet
 from myotendon.presets import geyer_herr_2010
@@ -149,20 +148,21 @@ def _state(sc: Scenario) -> tuple[Array, Array, Array, Callable[[], None]]:
 
 def numba_bench(sc: Scenario, method: str, dt: float, scale: float = 1.0) -> Bench:
     """``run_chunk`` over the protocol: one call per segment with a held ``u`` row, no recording."""
-    code, p, decay = METHODS[method], sc.p, activation_decay(sc.p, dt)
+    spec, p = SPECS[method], sc.p
+    kind = spec.kind(p, dt)
     a, l_ce, v_ce, reset_state = _state(sc)
-    history = np.empty((2, sc.n))
+    history = spec.history(dt, l_ce, v_ce)
 
     def reset() -> None:
         reset_state()
-        history[:] = start_history(code, dt, l_ce, v_ce)
+        history[:] = spec.history(dt, l_ce, v_ce)
     l_row = np.ascontiguousarray(sc.l_mtu[None, :])
     rec = np.empty((0, sc.n))
     segs = [(k0, m, np.full((1, sc.n), u)) for k0, m, u in segments(dt, scale)]
 
     def run() -> None:
         for k0, m, u_row in segs:
-            run_chunk(p, GH2010, code, dt, decay, l_row, u_row, a, l_ce, v_ce, m, k0, NEVER,
+            run_chunk(p, GH2010, kind, l_row, u_row, a, l_ce, v_ce, m, k0, NEVER,
                       rec, rec, rec, history)
 
     steps = sum(m for _, m, _ in segs)
