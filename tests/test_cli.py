@@ -112,6 +112,10 @@ def test_simulate_values(tmp_path):
     assert s["per_muscle"]["VAS"]["final_force_N"] == pytest.approx(tr.f_se[-1, 0])
     assert (tmp_path / "simulate.sto").read_text().startswith("myotendon")
     assert "peak_force_N" in r.stdout
+    # a plain CSV (header first), its metadata beside it
+    assert (tmp_path / "simulate.csv").read_text().startswith("time,u:VAS,u:SOL,")
+    assert json.loads((tmp_path / "simulate.json").read_text())["units"]["f_se"] == "N"
+    assert "wrote 5 file(s)" in r.stdout
 
 
 def test_simulate_csv_inputs(tmp_path):

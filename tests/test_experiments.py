@@ -177,11 +177,11 @@ def test_result_tables_and_csv(tmp_path, vas):
     r = ex.isometric(vas, activations=[0.5, 1.0], lengths=[0.8, 1.0])
     assert r.select("points", a=1.0)["force"].shape == (2,)
     assert r.units("points")["force"] == "N"
-    (path,) = r.to_csv(tmp_path)
+    path, side = r.to_csv(tmp_path)
     cols, meta = read_table_csv(path)
-    assert path.name == "isometric_points.csv"
+    assert path.name == "isometric_points.csv" and side.name == "isometric_points.json"
     assert cols["muscle"].tolist() == ["VAS"] * 4
-    np.testing.assert_allclose(cols["force"], r.tables["points"]["force"], rtol=1e-11)
+    np.testing.assert_array_equal(cols["force"], r.tables["points"]["force"])   # exactly
     assert meta["units"]["l_ce"] == "m"
     assert r.params == vas
 

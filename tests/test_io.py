@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import stat
 
 import numpy as np
@@ -82,12 +83,56 @@ def test_signal_open_lower_bound(tmp_path):
 def test_table_round_trip(tmp_path):
     path = tmp_path / "t.csv"
     cols = {"muscle": np.array(["VAS", "SOL"]), "force": np.array([6000.0, 1.0 / 3.0])}
-    write_table_csv(path, cols, {"force": "N"}, title="demo")
+    assert write_table_csv(path, cols, {"force": "N"}, title="demo") == [path, tmp_path / "t.json"]
     back, meta = read_table_csv(path)
     assert back["muscle"].tolist() == ["VAS", "SOL"]
-    np.testing.assert_allclose(back["force"], cols["force"], rtol=1e-11)
+    np.testing.assert_array_equal(back["force"], cols["force"])     # exactly
     assert meta == {"title": "demo", "units": {"muscle": "", "force": "N"}}
-    assert path.read_text().splitlines()[1] == "muscle,force"
+    assert path.read_text().splitlines()[0] == "muscle,force"
+    assert json.loads((tmp_path / "t.json").read_text()) == meta
+
+
+AWKWARD = [0.1, 0.003, 1.0 / 3.0, -0.0, 5e-324, 1e300, -2.2250738585072014e-308, np.pi * 1e-17, 6000.0]
+
+
+def test_table_opens_with_default_options_and_numbers_are_shortest(tmp_path):
+    # what pandas.read_csv, a spreadsheet or numpy do with no options: the first line is the
+    # header, every other line a row; no metadata line to skip
+    import csv
+
+    path = tmp_path / "t.csv"
+    write_table_csv(path, {"muscle": np.array(["M"] * len(AWKWARD)), "x": np.array(AWKWARD)},
+                    {"x": "m"}, title="odd")
+    rows = list(csv.DictReader(path.open(newline="")))
+    assert [r["x"] for r in rows] == [repr(v) for v in AWKWARD]
+    assert [float(r["x"]) for r in rows] == AWKWARD
+    assert "0.003" in path.read_text() and "0.0030000000000000001" not in path.read_text()
+    back = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert back.dtype.names == ("muscle", "x")
+    np.testing.assert_array_equal(back["x"], AWKWARD)
+    cols, _ = read_table_csv(path)
+    np.testing.assert_array_equal(cols["x"], AWKWARD)
+
+
+def test_table_without_sidecar_still_loads(tmp_path):
+    path = _csv(tmp_path, "muscle,force\nVAS,6000.0\n")
+    cols, meta = read_table_csv(path)
+    assert meta == {} and cols["force"].tolist() == [6000.0]
+
+
+def test_bad_sidecar_names_itself(tmp_path):
+    path = _csv(tmp_path, "a,b\n1,2\n", "t.csv")
+    (tmp_path / "t.json").write_text('{"title": "x",\n "units": }\n', encoding="utf-8")
+    with pytest.raises(ParameterError, match=rf"{re.escape(str(tmp_path / 't.json'))}: line 2: metadata is not valid JSON"):
+        read_table_csv(path)
+    (tmp_path / "t.json").write_text("[1, 2]\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match="metadata must be a JSON object, got list"):
+        read_table_csv(path)
+
+
+def test_a_table_named_json_is_refused(tmp_path):
+    with pytest.raises(ParameterError, match="must not end in .json"):
+        write_table_csv(tmp_path / "t.json", {"a": np.zeros(1)})
 
 
 def test_table_functions_are_the_bottom_layers_re_exported():
@@ -98,8 +143,14 @@ def test_table_functions_are_the_bottom_layers_re_exported():
 
 
 def test_table_rejects_commas_and_ragged(tmp_path):
-    with pytest.raises(ParameterError, match="must not hold commas"):
+    with pytest.raises(ParameterError, match=r"column 'muscle' must not hold commas.*got 'A,B' \(it contains a comma\)"):
         write_table_csv(tmp_path / "t.csv", {"muscle": np.array(["A,B"])})
+    for cell, problem in [("A\tB", "a tab"), ("A\nB", "a newline"), ('A"B', "a double quote"),
+                          ("A\x00B", "the control character U+0000"), ("A\u2028B", "U+2028")]:
+        with pytest.raises(ParameterError, match=re.escape(problem)):
+            write_table_csv(tmp_path / "t.csv", {"muscle": np.array([cell])})
+    with pytest.raises(ParameterError, match=r"the name of column 2 must be .*got 'f,x' \(it contains a comma\)"):
+        write_table_csv(tmp_path / "t.csv", {"muscle": np.array(["A"]), "f,x": np.zeros(1)})
     with pytest.raises(ParameterError, match="one length"):
         write_table_csv(tmp_path / "t.csv", {"a": np.zeros(2), "b": np.zeros(3)})
     assert not any(tmp_path.iterdir())

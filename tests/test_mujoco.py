@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 import sys
@@ -279,16 +280,19 @@ def test_files_csv_and_sto(arm, tmp_path):
     res = arm.simulate(0.02, 0.1)
     csv_files = res.to_csv(tmp_path)
     sto_files = res.to_sto(tmp_path)
-    assert [p.name for p in csv_files] == ["joints.csv", "muscles.csv", "moment_arms.csv"]
+    assert [p.name for p in csv_files] == ["joints.csv", "joints.json", "muscles.csv", "muscles.json",
+                                           "moment_arms.csv", "moment_arms.json"]
+    assert all(p.exists() for p in csv_files)
     assert [p.name for p in sto_files] == ["joints.sto", "muscles.sto", "moment_arms.sto"]
     back = Trajectory.from_csv(tmp_path / "muscles.csv")
     np.testing.assert_array_equal(back.f_se, res.muscles.f_se)
-    joints = np.loadtxt(tmp_path / "joints.csv", delimiter=",", skiprows=2)
+    joints = np.loadtxt(tmp_path / "joints.csv", delimiter=",", skiprows=1)   # a plain table
     np.testing.assert_array_equal(joints[:, 1:3], res.qpos)
+    assert json.loads((tmp_path / "joints.json").read_text())["dt"] == res.meta["dt"]
     header = (tmp_path / "joints.sto").read_text().splitlines()
     assert "endheader" in header and header[header.index("endheader") + 1].split("\t")[1] == \
         "/jointset/shoulder/shoulder/value"
-    arms_header = (tmp_path / "moment_arms.csv").read_text().splitlines()[1].split(",")
+    arms_header = (tmp_path / "moment_arms.csv").read_text().splitlines()[0].split(",")
     assert "BRA@elbow" in arms_header and "BRA@shoulder" not in arms_header
 
 

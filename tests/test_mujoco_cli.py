@@ -29,7 +29,7 @@ def test_run_writes_results_figures_and_summary(mass_files, tmp_path):
     res = CliRunner().invoke(run, [mass_files[0], "--muscles", mass_files[1], "--excitation",
                                    "0.3", "--duration", "0.2", "--out", str(out)])
     assert res.exit_code == 0, res.output
-    assert "lifter" in res.output and "wrote 11 files" in res.output
+    assert "lifter" in res.output and "wrote 14 files" in res.output
     names = {p.name for p in out.iterdir()}
     assert {"joints.csv", "muscles.csv", "moment_arms.csv", "joints.sto", "muscles.sto",
             "joint_angles.png", "muscle_forces.png", "fibre_lengths.png", "moment_arms.png",
@@ -47,7 +47,7 @@ def test_run_reads_an_excitation_csv_and_makes_a_gif(mass_files, tmp_path):
                                    str(csv), "--duration", "0.1", "--dt", "0.002", "--out",
                                    str(out)])
     assert res.exit_code == 0, res.output
-    u = np.loadtxt(out / "muscles.csv", delimiter=",", skiprows=2)[:, 1]
+    u = np.loadtxt(out / "muscles.csv", delimiter=",", skiprows=1)[:, 1]
     np.testing.assert_allclose(u[[0, 25, 50]], [0.0, 0.5, 0.5])
     gif_out = tmp_path / "gif"
     res = CliRunner().invoke(run, [mass_files[0], "--muscles", mass_files[1], "--duration",
@@ -71,8 +71,8 @@ def test_run_and_simulate_read_excitation_files_by_one_rule(mass_files, tmp_path
                                     "--out", str(tmp_path / "sim")])
     assert res.exit_code == 0, res.output
     t = np.arange(51) * 0.002
-    u_run = np.loadtxt(tmp_path / "run" / "muscles.csv", delimiter=",", skiprows=2)[:, 1]
-    u_sim = np.loadtxt(tmp_path / "sim" / "simulate.csv", delimiter=",", skiprows=2)[:, 1]
+    u_run = np.loadtxt(tmp_path / "run" / "muscles.csv", delimiter=",", skiprows=1)[:, 1]
+    u_sim = np.loadtxt(tmp_path / "sim" / "simulate.csv", delimiter=",", skiprows=1)[:, 1]
     np.testing.assert_allclose(u_run, t / 0.1, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(u_run, u_sim)
     too_short = f"{csv}: the time column covers 0..0.1 s but the simulation needs 0..0.2 s"

@@ -72,6 +72,39 @@ def test_csv_round_trip_is_bitwise_with_meta(run, tmp_path):
     assert back.meta["dt"] == 1e-3 and back.meta["method"] == "implicit"
 
 
+def test_csv_is_a_plain_table_and_its_metadata_is_beside_it(run, tmp_path):
+    # opens with any reader's default options: the first line is the header, then numbers
+    import csv
+    import json
+
+    path = tmp_path / "run.csv"
+    run.to_csv(path)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    assert lines[0].startswith("time,u:VAS,") and not any(ln.startswith("#") for ln in lines)
+    rows = list(csv.reader(path.open(newline="")))
+    assert len(rows) == len(run.t) + 1 and {len(r) for r in rows} == {1 + len(FIELDS) * 3}
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(table[:, 0], run.t)
+    side = json.loads((tmp_path / "run.json").read_text(encoding="utf-8"))
+    assert side["method"] == "implicit" and side["units"]["f_se"] == "N"
+
+
+def test_csv_numbers_are_the_shortest_exact_form(tmp_path):
+    tr = Trajectory(t=np.array([0.0, 0.003]), names=("VAS",), data={"a": np.array([[0.1], [1.0 / 3.0]])})
+    path = tmp_path / "t.csv"
+    tr.to_csv(path)
+    assert path.read_text(encoding="utf-8").splitlines()[1:] == ["0.0,0.1", "0.003,0.3333333333333333"]
+
+
+def test_csv_without_sidecar_still_loads(run, tmp_path):
+    path = tmp_path / "run.csv"
+    run.to_csv(path)
+    (tmp_path / "run.json").unlink()
+    back = Trajectory.from_csv(path)
+    assert back.meta == {}
+    np.testing.assert_array_equal(back.f_se, run.f_se)
+
+
 def test_csv_round_trip_of_awkward_numbers(tmp_path):
     values = np.array([[0.1], [1.0 / 3.0], [-0.0], [5e-324], [1e300], [-2.2250738585072014e-308], [np.pi * 1e-17]])
     t = np.arange(len(values)) * 0.1
@@ -89,7 +122,7 @@ def test_csv_of_recorded_subset(run, tmp_path):
     tr = Trajectory(t=run.t, names=run.names, data={"f_se": run.f_se, "a": run.a}, meta=run.meta)
     path = tmp_path / "subset.csv"
     tr.to_csv(path)
-    header = path.read_text(encoding="utf-8").splitlines()[1]
+    header = path.read_text(encoding="utf-8").splitlines()[0]
     assert header == "time,a:VAS,a:SOL,a:GLU,f_se:VAS,f_se:SOL,f_se:GLU"
     back = Trajectory.from_csv(path)
     assert back.fields == ("a", "f_se")
@@ -110,7 +143,7 @@ def _write(tmp_path, name, text):
     return path
 
 
-META = '# myotendon trajectory {"method": "implicit"}\n'
+META = '# a comment line before the header (files of earlier versions had one)\n'
 
 
 def test_from_csv_bad_number_names_file_line_and_column(tmp_path):
@@ -125,9 +158,26 @@ def test_from_csv_ragged_row_names_file_and_line(tmp_path):
         Trajectory.from_csv(path)
 
 
-def test_from_csv_bad_metadata_names_file_and_line(tmp_path):
-    path = _write(tmp_path, "meta.csv", '# myotendon trajectory {"method": \ntime,a:VAS\n0,0.1\n')
-    with pytest.raises(ValueError, match=rf"{re.escape(str(path))}.*line 1"):
+def test_from_csv_bad_metadata_names_the_sidecar_and_line(tmp_path):
+    path = _write(tmp_path, "meta.csv", "time,a:VAS\n0,0.1\n")
+    side = _write(tmp_path, "meta.json", '{"method": \n')
+    with pytest.raises(ValueError, match=rf"{re.escape(str(side))}: line 1: metadata is not valid JSON"):
+        Trajectory.from_csv(path)
+    _write(tmp_path, "meta.json", '"implicit"\n')
+    with pytest.raises(ValueError, match=rf"{re.escape(str(side))}: line 1: metadata must be a JSON object"):
+        Trajectory.from_csv(path)
+
+
+def test_from_csv_skips_comment_lines_before_the_header(tmp_path):
+    path = _write(tmp_path, "old.csv", META + "time,a:VAS\n0,0.1\n")
+    back = Trajectory.from_csv(path)
+    assert back.a.tolist() == [[0.1]] and back.meta == {}
+
+
+def test_from_csv_binary_file_names_it(tmp_path):
+    path = tmp_path / "bin.csv"
+    path.write_bytes(b"time,a:VAS\n\xff\xfe\n")
+    with pytest.raises(ValueError, match=rf"{re.escape(str(path))}: not a text \(UTF-8\) file"):
         Trajectory.from_csv(path)
 
 

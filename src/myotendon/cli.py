@@ -221,8 +221,9 @@ def _written(paths: Sequence[Path]) -> None:
 def presets(muscles_spec: str | None, out: Path) -> None:
     """The preset muscles and their parameters, as a table.
 
-    Writes presets.csv (one row per muscle, SI units), presets.png (bars of F_max, lengths,
-    v_max) and presets_summary.json (values, units and allowed ranges).
+    Writes presets.csv (one row per muscle, SI units; its units in presets.json),
+    presets.png (bars of F_max, lengths, v_max) and presets_summary.json (values, units and
+    allowed ranges).
 
     \b
     Example:
@@ -251,8 +252,8 @@ def curves(muscle_spec: str, formulation: str, out: Path) -> None:
     """The element curves of a muscle, plotted.
 
     For each muscle: curves_NAME.png (f_L, f_PE, f_BE; f_V; f_SE; the static MTU force against
-    MTU length at four activations), curves_NAME.csv (the sampled curves) and
-    curves_NAME_summary.json (key points).
+    MTU length at four activations), curves_NAME.csv (the sampled curves; units in
+    curves_NAME.json) and curves_NAME_summary.json (key points).
 
     \b
     Example:
@@ -328,8 +329,8 @@ def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, 
     twitch      a short excitation pulse: activation and force time courses
     tetanus     sustained excitation: rise and relaxation times vs tau
 
-    Writes NAME_<table>.csv, NAME.png and NAME_summary.json into --out and prints the
-    per-muscle figures.
+    Writes NAME_<table>.csv (units in NAME_<table>.json), NAME.png and NAME_summary.json
+    into --out and prints the per-muscle figures.
 
     \b
     Example:
@@ -447,8 +448,9 @@ def simulate(muscles_spec: str, l_mtu_spec: str | None, u_spec: str, duration: f
     """A free simulation under prescribed MTU length and excitation.
 
     The muscles start in static equilibrium at a = u(0). Writes simulate.csv (the trajectory:
-    every field per muscle, SI units), simulate.sto (OpenSim storage), simulate.png and
-    simulate_summary.json, and prints final and peak values.
+    every field per muscle, SI units; its metadata and units in simulate.json), simulate.sto
+    (OpenSim storage), simulate.png and simulate_summary.json, and prints final and peak
+    values.
 
     CSV inputs have a header 'time,<muscle>,...' and are interpolated linearly onto the steps;
     their time column must cover [0, duration].
@@ -475,7 +477,8 @@ def simulate(muscles_spec: str, l_mtu_spec: str | None, u_spec: str, duration: f
     try:
         tr = run(ms, duration, dt, l_mtu, u, method=method, formulation=formulation, every=every,
                  progress=show and method != "reference")
-        paths = [out / "simulate.csv", out / "simulate.sto", out / "simulate.png", out / "simulate_summary.json"]
+        paths = [out / "simulate.csv", out / "simulate.sto", out / "simulate.png", out / "simulate_summary.json",
+                 out / "simulate.json"]
         tr.to_csv(paths[0])
         tr.to_sto(paths[1])
         from myotendon import plot

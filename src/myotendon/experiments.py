@@ -157,14 +157,14 @@ class ExperimentResult:
         return {c: COLUMNS[c][0] for c in self.tables[table]}
 
     def to_csv(self, directory: str | Path, stem: str | None = None) -> list[Path]:
-        """Write each table as ``<stem>_<table>.csv`` in ``directory`` (see
-        :func:`myotendon.files.write_table_csv`); returns the paths."""
+        """Write each table as ``<stem>_<table>.csv`` in ``directory``, its title and units in
+        ``<stem>_<table>.json`` beside it (see :func:`myotendon.files.write_table_csv`);
+        returns the paths, each CSV followed by its JSON file."""
         stem = self.name if stem is None else stem
-        paths = []
+        paths: list[Path] = []
         for tname, cols in self.tables.items():
             path = Path(directory) / f"{stem}_{tname}.csv"
-            write_table_csv(path, cols, self.units(tname), title=f"{self.name} {tname}")
-            paths.append(path)
+            paths += write_table_csv(path, cols, self.units(tname), title=f"{self.name} {tname}")
         return paths
 
 

@@ -1,7 +1,17 @@
 """Files at the bottom of the package: writes that never leave a file half-written (a temporary
-name, then a rename), and the table formats every layer above writes: numeric CSV with a metadata
-line (:func:`write_csv`), OpenSim storage (:func:`write_sto`) and result tables of named columns
+name, then a rename), and the table formats every layer above writes: numeric CSV
+(:func:`write_csv`), OpenSim storage (:func:`write_sto`) and result tables of named columns
 (:func:`write_table_csv`, :func:`read_table_csv`).
+
+One rule for every CSV the package writes: the file is a plain table, a header line of column
+names and one line per row, nothing else, so that ``pandas.read_csv``, a spreadsheet or
+``numpy.loadtxt(..., skiprows=1)`` read it with their default options. Its metadata (units, how
+it was made) goes into a JSON file beside it with the same name, ``.json`` for ``.csv``
+(:func:`sidecar_path`: ``muscles.csv`` -> ``muscles.json``); the readers take it from there when
+it exists, and a CSV without one still loads. Numbers are written in the shortest form that reads
+back exactly (Python's ``repr``: ``0.003``, not ``0.0030000000000000001``). Column names and text
+cells follow :func:`myotendon.checks.name` (no commas, quotes, tabs, newlines or other control
+characters, no leading or trailing spaces).
 
 >>> import os, tempfile
 >>> target = os.path.join(tempfile.mkdtemp(), "note.txt")
@@ -13,7 +23,6 @@ line (:func:`write_csv`), OpenSim storage (:func:`write_sto`) and result tables 
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import tempfile
@@ -24,10 +33,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from myotendon.checks import NAME_RULE, name_problem
 from myotendon.errors import ParameterError
 
-__all__ = ["atomic_path", "atomic_write", "read_lines", "read_table_csv", "write_csv", "write_sto",
-           "write_table_csv"]
+__all__ = ["atomic_path", "atomic_write", "read_lines", "read_sidecar", "read_table_csv",
+           "sidecar_path", "write_csv", "write_sto", "write_table_csv"]
 
 
 @contextlib.contextmanager
@@ -70,67 +80,121 @@ def atomic_write(path: str | os.PathLike[str], text: str) -> None:
         tmp.write_text(text, encoding="utf-8", newline="")
 
 
-# --- numeric tables: CSV with a metadata line, OpenSim storage --------------------------------
+# --- numeric tables: CSV with a JSON sidecar, OpenSim storage ---------------------------------
+
+
+def sidecar_path(path: str | os.PathLike[str]) -> Path:
+    """The JSON file that holds a CSV's metadata: the same name with ``.json`` for its suffix.
+
+    >>> sidecar_path("results/muscles.csv").as_posix()
+    'results/muscles.json'
+    """
+    p = Path(path)
+    if p.suffix.lower() == ".json":
+        raise ParameterError(f"{p}: a table's file name must not end in .json (its metadata is "
+                             "written to the .json file of the same name)")
+    return p.with_suffix(".json")
+
+
+def read_sidecar(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The metadata of the CSV ``path`` from its sidecar (:func:`sidecar_path`), or ``None`` when
+    there is none; a sidecar that is not a JSON object raises naming it and the line."""
+    s = sidecar_path(path)
+    if not s.is_file():
+        return None
+    text = "\n".join(read_lines(s))
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ParameterError(f"{s}: line {e.lineno}: metadata is not valid JSON: {e.msg}") from None
+    if not isinstance(meta, dict):
+        raise ParameterError(f"{s}: line 1: metadata must be a JSON object, got {type(meta).__name__}")
+    return meta
+
+
+def _write_sidecar(path: str | os.PathLike[str], meta: Mapping[str, Any]) -> Path:
+    s = sidecar_path(path)
+    atomic_write(s, json.dumps(dict(meta), indent=2, default=str) + "\n")
+    return s
+
+
+def _check_labels(path: str | os.PathLike[str], labels: Sequence[str]) -> None:
+    for j, label in enumerate(labels, start=1):
+        problem = name_problem(label)
+        if problem:
+            raise ParameterError(f"{path}: the name of column {j} must be {NAME_RULE}, "
+                                 f"got {label!r} ({problem})")
+
+
+def _rows(table: NDArray[np.float64], sep: str) -> str:
+    """One line per row, each number in the shortest form that reads back exactly."""
+    return "".join(sep.join(map(repr, row)) + "\n"
+                   for row in np.asarray(table, dtype=np.float64).tolist())
 
 
 def write_csv(path: str | os.PathLike[str], labels: Sequence[str], table: NDArray[np.float64], *,
-              mark: str = "# ", meta: Mapping[str, Any] | None = None) -> None:
-    """Write a numeric table as CSV: a line ``mark + JSON(meta)`` (if ``meta`` is given), the
-    header ``labels`` and one row per line, each number with 17 significant digits (``%.17g``,
-    so it reads back exactly), through :func:`atomic_write`.
+              meta: Mapping[str, Any] | None = None) -> list[Path]:
+    """Write a numeric table as CSV: the header ``labels``, then one row per line, each number
+    in the shortest form that reads back exactly (``repr``); ``meta``, if given, goes to the
+    sidecar :func:`sidecar_path`. Both through :func:`atomic_write`; returns the paths written.
 
     >>> import os, tempfile, numpy as np
     >>> path = os.path.join(tempfile.mkdtemp(), "t.csv")
-    >>> write_csv(path, ["time", "x"], np.array([[0.0, 0.1]]), mark="# demo ", meta={"dt": 1})
+    >>> _ = write_csv(path, ["time", "x"], np.array([[0.0, 0.1], [0.001, 0.003]]), meta={"dt": 1})
     >>> print(open(path).read(), end="")
-    # demo {"dt": 1}
     time,x
-    0,0.10000000000000001
+    0.0,0.1
+    0.001,0.003
+    >>> read_sidecar(path)
+    {'dt': 1}
     """
-    buf = io.StringIO()
-    if meta is not None:
-        buf.write(mark + json.dumps(meta, default=str) + "\n")
-    np.savetxt(buf, table, delimiter=",", fmt="%.17g", header=",".join(labels), comments="")
-    atomic_write(path, buf.getvalue())
+    _check_labels(path, labels)
+    written = [] if meta is None else [_write_sidecar(path, meta)]
+    atomic_write(path, ",".join(labels) + "\n" + _rows(table, ","))
+    return [Path(path), *written]
 
 
 def write_sto(path: str | os.PathLike[str], labels: Sequence[str], table: NDArray[np.float64], *,
               name: str) -> None:
     """Write an OpenSim storage file (``.sto``): the header (``name``, ``version=1``, ``nRows``,
     ``nColumns``, ``inDegrees=no``, ``endheader``), then the tab-separated ``labels`` and one row
-    per line (``%.17g``), through :func:`atomic_write`. Values as given (SI: rad, not degrees).
+    per line (shortest exact form, as :func:`write_csv`), through :func:`atomic_write`. Values as
+    given (SI: rad, not degrees).
 
     >>> import os, tempfile, numpy as np
     >>> path = os.path.join(tempfile.mkdtemp(), "t.sto")
     >>> write_sto(path, ["time", "q"], np.array([[0.0, 1.5]]), name="demo")
     >>> open(path).read().splitlines()
-    ['demo', 'version=1', 'nRows=1', 'nColumns=2', 'inDegrees=no', 'endheader', 'time\\tq', '0\\t1.5']
+    ['demo', 'version=1', 'nRows=1', 'nColumns=2', 'inDegrees=no', 'endheader', 'time\\tq', '0.0\\t1.5']
     """
-    buf = io.StringIO()
-    buf.write(f"{name}\nversion=1\nnRows={table.shape[0]}\nnColumns={table.shape[1]}\n"
-              "inDegrees=no\nendheader\n")
-    np.savetxt(buf, table, delimiter="\t", fmt="%.17g", header="\t".join(labels), comments="")
-    atomic_write(path, buf.getvalue())
+    _check_labels(path, labels)
+    table = np.asarray(table, dtype=np.float64)
+    head = (f"{name}\nversion=1\nnRows={table.shape[0]}\nnColumns={table.shape[1]}\n"
+            "inDegrees=no\nendheader\n")
+    atomic_write(path, head + "\t".join(labels) + "\n" + _rows(table, "\t"))
 
 
 # --- result tables: named 1-D columns, numbers or text ----------------------------------------
 
-_TABLE_MARK = "# myotendon table "
-
 
 def write_table_csv(path: str | os.PathLike[str], columns: Mapping[str, NDArray[Any]],
-                    units: Mapping[str, str] | None = None, *, title: str = "") -> None:
-    """Write equal-length 1-D columns as CSV: a ``#`` line of JSON (title, units), a header
-    and one row per point. Numbers get 12 significant digits; text columns are written as is.
+                    units: Mapping[str, str] | None = None, *, title: str = "") -> list[Path]:
+    """Write equal-length 1-D columns as CSV: a header and one row per point; numbers in the
+    shortest form that reads back exactly, text columns as is. The title and the unit of each
+    column go to the sidecar (:func:`sidecar_path`). Returns the paths written.
 
     >>> import os, tempfile, numpy as np
     >>> path = os.path.join(tempfile.mkdtemp(), "t.csv")
-    >>> write_table_csv(path, {"muscle": np.array(["VAS"]), "force": np.array([6000.0])}, {"force": "N"})
+    >>> _ = write_table_csv(path, {"muscle": np.array(["VAS"]), "force": np.array([6000.0])}, {"force": "N"})
+    >>> print(open(path).read(), end="")
+    muscle,force
+    VAS,6000.0
     >>> cols, meta = read_table_csv(path)
     >>> cols["muscle"].tolist(), cols["force"].tolist(), meta["units"]["force"]
     (['VAS'], [6000.0], 'N')
     """
     names = list(columns)
+    _check_labels(path, names)
     n_rows = {len(columns[c]) for c in names}
     if len(n_rows) > 1:
         raise ParameterError(f"columns must have one length, got {sorted(n_rows)}")
@@ -138,33 +202,33 @@ def write_table_csv(path: str | os.PathLike[str], columns: Mapping[str, NDArray[
     for c in names:
         arr = np.asarray(columns[c])
         if arr.dtype.kind in "US":
-            if any(("," in s or "\n" in s) for s in arr.tolist()):
-                raise ParameterError(f"column {c!r} must not hold commas or newlines")
-            text_cols.append(arr.astype(str))
+            cells = arr.astype(str).tolist()
+            for cell in cells:
+                problem = name_problem(cell) if cell else ""
+                if problem:
+                    raise ParameterError(f"column {c!r} must not hold commas, quotes, tabs, "
+                                         f"newlines or other control characters, got {cell!r} "
+                                         f"({problem})")
+            text_cols.append(cells)
         else:
-            text_cols.append(np.char.mod("%.12g", arr.astype(np.float64)))
-    buf = io.StringIO()
+            text_cols.append(list(map(repr, arr.astype(np.float64).tolist())))
     meta = {"title": title, "units": {c: (units or {}).get(c, "") for c in names}}
-    buf.write(_TABLE_MARK + json.dumps(meta) + "\n")
-    buf.write(",".join(names) + "\n")
-    if text_cols and len(text_cols[0]):
-        buf.write("\n".join(",".join(row) for row in zip(*(c.tolist() for c in text_cols))))
-        buf.write("\n")
-    atomic_write(path, buf.getvalue())
+    written = _write_sidecar(path, meta)
+    body = "".join(",".join(row) + "\n" for row in zip(*text_cols))
+    atomic_write(path, ",".join(names) + "\n" + body)
+    return [Path(path), written]
 
 
 def read_table_csv(path: str | os.PathLike[str]) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """Read a table written by :func:`write_table_csv`: ``(columns, meta)``; columns that
-    parse as numbers become float arrays, the others stay text."""
+    parse as numbers become float arrays, the others stay text. ``meta`` comes from the
+    sidecar (``{}`` without one); blank lines and lines starting with ``#`` are skipped."""
     p = Path(path)
     lines = read_lines(p)
-    meta: dict[str, Any] = {}
+    meta = read_sidecar(p) or {}
     rows: list[list[str]] = []
     header: list[str] | None = None
     for ln, line in enumerate(lines, start=1):
-        if line.startswith(_TABLE_MARK) and header is None:
-            meta = json.loads(line[len(_TABLE_MARK):])
-            continue
         if not line.strip() or line.startswith("#"):
             continue
         fields = line.split(",")

@@ -38,12 +38,13 @@ log = logging.getLogger(__name__)
 
 
 def write_presets(ms: MuscleSet, out: Path) -> list[Path]:
-    """``presets.csv`` (one row per muscle), ``presets.png``, ``presets_summary.json``."""
+    """``presets.csv`` (one row per muscle), ``presets.png``, ``presets_summary.json`` and
+    ``presets.json`` (the CSV's units)."""
     from myotendon import plot
 
     paths = [out / "presets.csv", out / "presets.png", out / "presets_summary.json"]
     cols = {"name": np.array(ms.names, dtype=str)} | {p: getattr(ms, p).copy() for p in PARAM_NAMES}
-    write_table_csv(paths[0], cols, PARAM_UNITS, title="muscle parameters")
+    paths += write_table_csv(paths[0], cols, PARAM_UNITS, title="muscle parameters")[1:]
     plot.save_figure(plot.plot_presets(ms), paths[1])
     write_json(paths[2], {"muscles": {m.name: m.as_dict() for m in ms}, "units": PARAM_UNITS,
                           "ranges": param_ranges()})
@@ -70,7 +71,8 @@ def curve_key_points(m: MuscleParams) -> dict[str, float]:
 
 
 def write_curves(m: MuscleParams, out: Path, formulation: str = "gh2010") -> tuple[list[Path], dict[str, Any]]:
-    """``curves_NAME.csv`` (sampled curves), ``curves_NAME.png``, ``curves_NAME_summary.json``."""
+    """``curves_NAME.csv`` (sampled curves), ``curves_NAME.png``, ``curves_NAME_summary.json``
+    and ``curves_NAME.json`` (the CSV's units)."""
     from myotendon import plot
 
     x = np.linspace(0.0, 2.0, 201)
@@ -83,7 +85,7 @@ def write_curves(m: MuscleParams, out: Path, formulation: str = "gh2010") -> tup
         "strain": eps, "f_se": curves.tendon_force(eps, eps_ref=m.eps_ref),
     }
     paths = [out / f"curves_{m.name}.csv", out / f"curves_{m.name}.png", out / f"curves_{m.name}_summary.json"]
-    write_table_csv(paths[0], samples, CURVE_UNITS, title=f"element curves of {m.name}")
+    paths += write_table_csv(paths[0], samples, CURVE_UNITS, title=f"element curves of {m.name}")[1:]
     plot.save_figure(plot.plot_curves(m, formulation), paths[1])
     summary = {"muscle": m.as_dict(), "formulation": formulation, "key_points": curve_key_points(m)}
     write_json(paths[2], summary)
@@ -91,7 +93,8 @@ def write_curves(m: MuscleParams, out: Path, formulation: str = "gh2010") -> tup
 
 
 def write_experiment(result: ExperimentResult, out: Path, plot_muscle: str | None = None) -> list[Path]:
-    """``NAME_<table>.csv`` per table, ``NAME.png`` and ``NAME_summary.json``."""
+    """``NAME_<table>.csv`` per table with its ``NAME_<table>.json``, ``NAME.png`` and
+    ``NAME_summary.json``."""
     from myotendon import plot
 
     paths = result.to_csv(out)
@@ -241,7 +244,7 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
         [(paths[1].name, ("Parameters of the preset muscles. Left: maximum isometric force F_max. Middle: optimal "
           "fibre length l_opt (solid) and tendon slack length l_slack (hatched) - notice how much longer the tendons "
           "of SOL and GAS are than their fibres, which makes them compliant. Right: maximum shortening speed v_max "
-          "in fibre lengths per second (SOL is the slow muscle)."), _rel([paths[0], paths[2]], out))]))
+          "in fibre lengths per second (SOL is the slow muscle)."), _rel([paths[0], *paths[2:]], out))]))
     step("presets", t0, "curves")
 
     t0 = time.perf_counter()
@@ -259,7 +262,7 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
             f"(d) The static tendon force of the whole MTU against its length at four activations: the fibre's "
             f"force-length curve, stretched along the length axis by the tendon"
             + (" (much for SOL, whose tendon is 6.5 fibre lengths long)." if name == "SOL" else ".")
-        ), _rel([paths[0], paths[2]], out)))
+        ), _rel([paths[0], *paths[2:]], out)))
     sections.append(sec)
     step("curves", t0, "isometric")
 

@@ -3,7 +3,8 @@
 A :class:`Trajectory` holds the recorded times ``t`` (shape ``(n_rec,)``) and, per field, an
 array of shape ``(n_rec, n_muscles)`` in SI units. Saving is a function of the result, never a
 side effect of simulating; files are written to a temporary name and renamed, so a failed write
-leaves nothing half-written.
+leaves nothing half-written. The CSV is a plain table (header, then rows); its metadata goes to
+the JSON file beside it (``run.csv`` -> ``run.json``, see :mod:`myotendon.files`).
 
 >>> import numpy as np, tempfile, os
 >>> tr = Trajectory(t=np.array([0.0, 0.1]), names=("VAS",),
@@ -17,7 +18,6 @@ leaves nothing half-written.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,7 +28,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myotendon.errors import ParameterError
-from myotendon.files import atomic_write, write_csv, write_sto  # noqa: F401 (atomic_write: public here too)
+from myotendon.files import (  # noqa: F401 (atomic_write: public here too)
+    atomic_write,
+    read_sidecar,
+    write_csv,
+    write_sto,
+)
 
 FIELDS: tuple[str, ...] = ("u", "a", "l_mtu", "l_ce", "v_ce", "f_ce", "f_pe", "f_be", "f_se")
 """Every field a simulation can record, in file order."""
@@ -51,8 +56,6 @@ _STO_LABELS = {
     "f_be": "|buffer_force", "f_se": "|tendon_force",
 }
 
-
-_META_PREFIX = "# myotendon trajectory "
 
 
 def _parse_labels(p: Path, line: int, labels: list[str]) -> tuple[list[str], dict[str, dict[str, int]]]:
@@ -145,16 +148,18 @@ class Trajectory:
         return labels, np.hstack(cols)
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write a CSV: a ``#`` line of JSON metadata, a header ``time,<field>:<muscle>,...``
-        and one row per recorded time. Numbers are written with 17 significant digits, so
-        :meth:`from_csv` reads back exactly the values written."""
+        """Write a CSV: a header ``time,<field>:<muscle>,...`` and one row per recorded time,
+        numbers in the shortest form that reads back exactly, so :meth:`from_csv` gets back the
+        very values written. :attr:`meta` and the unit of each field go to the JSON file beside
+        it (``run.csv`` -> ``run.json``, :func:`myotendon.files.sidecar_path`)."""
         labels, table = self._columns(lambda f, m: f"{f}:{m}")
-        write_csv(path, labels, table, mark=_META_PREFIX,
-                  meta={**self.meta, "units": {f: UNITS[f] for f in self.fields}})
+        write_csv(path, labels, table, meta={**self.meta, "units": {f: UNITS[f] for f in self.fields}})
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str]) -> "Trajectory":
-        """Read a CSV written by :meth:`to_csv`; columns are matched to muscles by name.
+        """Read a CSV written by :meth:`to_csv`; columns are matched to muscles by name, and
+        :attr:`meta` is read from the JSON file beside it when there is one (else ``{}``).
+        Lines starting with ``#`` before the header are skipped.
 
         Errors name the file, the line (1-based, as an editor shows it) and the column.
         """
@@ -163,17 +168,13 @@ class Trajectory:
             lines = p.read_text(encoding="utf-8").splitlines()
         except OSError as e:
             raise ParameterError(f"cannot read trajectory {str(p)!r}: {e.strerror}") from None
-        meta: dict[str, Any] = {}
+        except UnicodeDecodeError as e:
+            raise ParameterError(f"{p}: not a text (UTF-8) file: {e.reason}") from None
+        meta = read_sidecar(p) or {}
+        meta.pop("units", None)
         first = 1
-        if lines and lines[0].startswith(_META_PREFIX):
-            try:
-                meta = json.loads(lines[0][len(_META_PREFIX):])
-            except json.JSONDecodeError as e:
-                raise ParameterError(f"{p}: line 1: metadata is not valid JSON: {e.msg}") from None
-            if not isinstance(meta, dict):
-                raise ParameterError(f"{p}: line 1: metadata must be a JSON object")
-            meta.pop("units", None)
-            first = 2
+        while first <= len(lines) and lines[first - 1].startswith("#"):
+            first += 1
         body = lines[first - 1:]
         if not body or not body[0].startswith("time"):
             raise ParameterError(f"{p}: line {first}: expected a header starting with 'time'")

@@ -31,7 +31,8 @@ table; other columns are ignored), values in [0, 1] interpolated linearly to the
 times; its time column must cover 0 .. duration (one row: held throughout).
 
 \b
-Writes into DIR: joints.csv, muscles.csv, moment_arms.csv, the same as OpenSim .sto files,
+Writes into DIR: joints.csv, muscles.csv, moment_arms.csv (each with its metadata in a
+.json file of the same name), the same as OpenSim .sto files,
 joint_angles.png, muscle_forces.png, fibre_lengths.png, moment_arms.png and summary.json
 (the resolved settings and a digest of the run); --gif adds animation.gif.
 """

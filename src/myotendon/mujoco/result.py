@@ -16,13 +16,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myotendon.errors import ParameterError
-from myotendon.files import write_csv, write_sto
+from myotendon.files import sidecar_path, write_csv, write_sto
 from myotendon.trajectory import Trajectory
 
 __all__ = ["SimulationResult"]
-
-_META_MARK = "# myotendon coupled run "
-"""Start of the metadata line of ``joints.csv`` and ``moment_arms.csv`` (JSON follows)."""
 
 
 @dataclass(frozen=True)
@@ -108,21 +105,22 @@ class SimulationResult:
         ``joints.csv``: ``time``, ``qpos:<joint>`` (rad or m), ``qvel:<dof>`` (rad/s or m/s);
         ``muscles.csv``: the :class:`~myotendon.trajectory.Trajectory` CSV; ``moment_arms.csv``:
         ``time`` and ``<muscle>@<dof>`` [m], only the pairs whose arm exceeds 1e-9 m somewhere
-        (a path that does not cross a joint has an arm of round-off size). Each
-        starts with a ``#`` line of JSON metadata. Returns the paths written.
+        (a path that does not cross a joint has an arm of round-off size). Each has its
+        metadata in the JSON file beside it (``joints.json``, ``muscles.json``,
+        ``moment_arms.json``; :mod:`myotendon.files`). Returns the paths written, each CSV
+        followed by its JSON file.
         """
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         labels = (["time"] + [f"qpos:{n}" for n in self._qpos_labels()]
                   + [f"qvel:{n}" for n in self.dof_names])
         table = np.hstack([self.t[:, None], self.qpos, self.qvel])
-        paths = [out / "joints.csv", out / "muscles.csv"]
-        write_csv(paths[0], labels, table, mark=_META_MARK, meta=self.meta)
-        self.muscles.to_csv(paths[1])
+        paths = write_csv(out / "joints.csv", labels, table, meta=self.meta)
+        self.muscles.to_csv(out / "muscles.csv")
+        paths += [out / "muscles.csv", sidecar_path(out / "muscles.csv")]
         if self.moment_arms is not None:
             labels, table = self._arm_columns("@")
-            paths.append(out / "moment_arms.csv")
-            write_csv(paths[-1], labels, table, mark=_META_MARK, meta=self.meta)
+            paths += write_csv(out / "moment_arms.csv", labels, table, meta=self.meta)
         return paths
 
     def _arm_columns(self, sep: str) -> tuple[list[str], NDArray[np.float64]]:
