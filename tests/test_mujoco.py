@@ -296,6 +296,26 @@ def test_files_csv_and_sto(arm, tmp_path):
     assert "BRA@elbow" in arms_header and "BRA@shoulder" not in arms_header
 
 
+def test_joint_names_that_would_break_the_file_headers_are_refused_before_writing(tmp_path):
+    xml = _two(tmp_path).read_text().replace('joint name="za"', 'joint name="z&#9;a"')
+    model = mm.load(_write(tmp_path, xml, "tab.xml"), muscles={"muscle": [{"tendon": "ta", **GAS},
+                                                                         {"tendon": "tb", **GAS}]})
+    res = model.simulate(0.002, 0.1)
+    out = tmp_path / "out"
+    for writer in (res.to_csv, res.to_sto):
+        with pytest.raises(ParameterError, match=r"joint name in .*tab.xml \(it heads a CSV and .sto column\) must "
+                                                 r"be .*, got 'z\\ta' \(it contains a tab\)"):
+            writer(out)
+    assert not out.exists()
+
+
+def test_tendon_names_that_would_break_the_file_headers_are_refused_at_load(tmp_path):
+    xml = _two(tmp_path).read_text().replace('spatial name="ta"', 'spatial name="t,a"')
+    with pytest.raises(ParameterError, match=r"muscle #1 \(tendon 't,a'\): muscle name must be .*\(it contains a comma\)"):
+        mm.load(_write(tmp_path, xml, "comma.xml"), muscles={"muscle": [{"tendon": "t,a", **GAS},
+                                                                        {"tendon": "tb", **GAS}]})
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"duration": -1.0}, "duration must be finite and > 0"),
     ({"dt": 0.0}, "dt must be finite and > 0"),

@@ -114,6 +114,17 @@ def test_run_model_errors_exit_1_with_the_message(mass_files, tmp_path):
     assert "tendon 'liftr'" in res.output and "did you mean 'lifter'" in res.output
 
 
+def test_run_refuses_a_joint_name_that_would_break_the_headers_before_simulating(mass_files, tmp_path):
+    xml = Path(mass_files[0]).read_text(encoding="utf-8")
+    assert xml.count('<joint name="') == 1
+    model = tmp_path / "m.xml"
+    model.write_text(xml.replace('<joint name="', '<joint name="x,'), encoding="utf-8")
+    res = CliRunner().invoke(run, [str(model), "--muscles", mass_files[1], "--out", str(tmp_path / "o")])
+    assert res.exit_code == 1, res.output
+    assert "joint name in" in res.output and "(it contains a comma)" in res.output
+    assert not (tmp_path / "o").exists()
+
+
 def test_run_help_shows_an_example():
     res = CliRunner().invoke(run, ["--help"])
     assert res.exit_code == 0 and "Example:" in res.output and "--muscles" in res.output

@@ -102,6 +102,29 @@ def test_name_must_be_a_non_empty_string(name):
         MuscleParams(name, **BASE)
 
 
+@pytest.mark.parametrize(("name", "problem"), [
+    ("VAS,SOL", "it contains a comma"),
+    ("VAS\nSOL", "it contains a newline"),
+    ("VAS\tSOL", "it contains a tab"),
+    ("VAS\r", "it contains a carriage return"),
+    ('VAS"', "it contains a double quote"),
+    ("VAS'", "it contains a single quote"),
+    ("VAS\x00", "it contains the control character U+0000"),
+    ("VAS\x1b[31m", "it contains the control character U+001B"),
+    ("VAS\u2028", "it contains the control character U+2028"),
+    ("\ufeffVAS", "it contains the control character U+FEFF"),
+    (" VAS", "it has leading or trailing spaces"),
+    ("VAS ", "it has leading or trailing spaces"),
+])
+def test_names_that_would_break_csv_and_sto_headers_are_rejected(name, problem):
+    # the name heads CSV and .sto columns: a comma, tab or newline would split or shift them
+    with pytest.raises(ValueError, match=rf"muscle name must be a non-empty string without commas, quotes, tabs, "
+                                         rf"newlines or other control characters, and without leading or trailing "
+                                         rf"spaces, got {re.escape(repr(name))} \({re.escape(problem)}\)"):
+        MuscleParams(name, **BASE)
+    assert MuscleParams("VAS:left #2 (é)", **BASE).name == "VAS:left #2 (é)"
+
+
 def test_defaults_follow_gh2010_and_resolve_to_numbers():
     m = MuscleParams("VAS", **BASE)
     assert (m.w, m.c, m.n, m.k, m.eps_ref, m.tau) == (0.56, math.log(0.05), 1.5, 5.0, 0.04, 0.01)

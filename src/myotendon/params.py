@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myotendon import curves
+from myotendon.checks import name as check_name
 from myotendon.errors import ParameterError
 
 # Rows of the packed parameter array.
@@ -78,8 +79,8 @@ class MuscleParams:
     """Which of ``eps_pe``, ``eps_be``, ``tau_deact`` were given rather than derived."""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ParameterError(f"name must be a non-empty string, got {self.name!r}")
+        # the name heads CSV and .sto columns: no commas, quotes, tabs, newlines, ...
+        check_name("muscle name", self.name)
         for f in _NUMERIC:
             value = getattr(self, f.name)
             if value is None and f.name in _DERIVED:

@@ -99,10 +99,12 @@ def run(model: Path, table: Path, excitation: str, duration: float, dt: float | 
     from myotendon.io import read_signal_csv
     from myotendon.mujoco.model import load
     from myotendon.mujoco.plots import save_figures
+    from myotendon.mujoco.result import check_column_names
     from myotendon.simulate import n_steps_for
 
     try:
         mm = load(model, muscles=table)
+        check_column_names(mm.joint_names, mm.dof_names, mm.names, str(model))
         step = float(mm.mj_model.opt.timestep) if dt is None else dt
         n_steps = n_steps_for(duration, step)
         u = exc if isinstance(exc, float) else read_signal_csv(

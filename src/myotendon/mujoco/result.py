@@ -8,6 +8,7 @@ Data first (DESIGN principle 6): :class:`SimulationResult` holds arrays; files (
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,11 +16,29 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from myotendon.checks import name as check_name
 from myotendon.errors import ParameterError
 from myotendon.files import sidecar_path, write_csv, write_sto
 from myotendon.trajectory import Trajectory
 
-__all__ = ["SimulationResult"]
+__all__ = ["SimulationResult", "check_column_names"]
+
+
+def check_column_names(joints: Sequence[str], dofs: Sequence[str], muscles: Sequence[str],
+                       where: str) -> None:
+    """Joint, dof and muscle names head the columns of every file of a run: each must follow
+    :data:`myotendon.checks.NAME_RULE` (no commas, quotes, tabs, newlines or other control
+    characters), else :class:`~myotendon.errors.ParameterError` names it and ``where`` it is.
+
+    >>> check_column_names(["elbow"], ["elbow"], ["BIC"], "arm.xml")
+    >>> check_column_names(["elbow,left"], [], [], "arm.xml")
+    Traceback (most recent call last):
+        ...
+    myotendon.errors.ParameterError: joint name in arm.xml (it heads a CSV and .sto column) must be a non-empty string without commas, quotes, tabs, newlines or other control characters, and without leading or trailing spaces, got 'elbow,left' (it contains a comma)
+    """
+    for kind, names in (("joint", joints), ("dof", dofs), ("muscle", muscles)):
+        for n in names:
+            check_name(f"{kind} name in {where} (it heads a CSV and .sto column)", n)
 
 
 @dataclass(frozen=True)
@@ -99,6 +118,10 @@ class SimulationResult:
 
     # --- files ------------------------------------------------------------------------------
 
+    def _check_names(self) -> None:
+        check_column_names(self.joint_names, self.dof_names, self.names,
+                           str(self.meta.get("model", "the model")))
+
     def to_csv(self, directory: str | os.PathLike[str]) -> list[Path]:
         """Write ``joints.csv``, ``muscles.csv`` and (if recorded) ``moment_arms.csv``.
 
@@ -110,6 +133,7 @@ class SimulationResult:
         ``moment_arms.json``; :mod:`myotendon.files`). Returns the paths written, each CSV
         followed by its JSON file.
         """
+        self._check_names()
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         labels = (["time"] + [f"qpos:{n}" for n in self._qpos_labels()]
@@ -139,6 +163,7 @@ class SimulationResult:
         ``/jointset/<joint>/<joint>/value`` and ``/speed``, rad and rad/s, ``inDegrees=no``),
         ``muscles.sto`` (the Trajectory's) and ``moment_arms.sto`` (if recorded). Returns the
         paths written."""
+        self._check_names()
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         qlabels = [f"/jointset/{n.split(':')[0]}/{n.replace(':', '_')}/value"
