@@ -268,6 +268,19 @@ def test_malformed_toml(tmp_path):
     assert f"{bad}: not valid TOML" in r.output
 
 
+def test_toml_errors_are_usage_errors_naming_the_file(tmp_path):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('[[muscle]]\nname = "BÍC"\n'.encode("latin-1"))
+    r = run("presets", "--muscles", latin, "--out", tmp_path / "out")
+    assert r.exit_code == 2 and f"{latin}: not a UTF-8 text file" in r.output
+    shapes = tmp_path / "shapes.toml"
+    shapes.write_text('[shapes]\ntau = 0.02\n[[muscle]]\nname = "BIC"\nf_max = 600.0\nl_opt = 0.12\n'
+                      'l_slack = 0.2\nv_max = 10.0\n')
+    r = run("simulate", "--muscles", shapes, "--out", tmp_path / "out")
+    assert r.exit_code == 2 and "did you mean 'shape' for 'shapes'?" in r.output
+    assert not (tmp_path / "out").exists()
+
+
 def test_failure_exits_1_and_leaves_no_partial_files(tmp_path):
     r = run("simulate", "--l-mtu", "0.1", "--formulation", "geyer2003", "--out", tmp_path)
     assert r.exit_code == 1

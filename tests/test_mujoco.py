@@ -115,6 +115,13 @@ def test_table_presets_shape_and_overrides_take_precedence_in_order():
     ({"muscle": [{**GAS}]}, "tendon must be the name of a tendon"),
     ({"muscle": []}, r"needs at least one \[\[muscle\]\]"),
     ({"muscles": [{"tendon": "x", **GAS}]}, r"unknown top-level key\(s\) \['muscles'\]"),
+    ({"shapes": {"tau": 0.02}, "muscle": [{"tendon": "x", **GAS}]},
+     r"unknown top-level key\(s\) \['shapes'\]; allowed: .* \(did you mean 'shape' for 'shapes'\?\)"),
+    ({"muscle": [{"tendon": "x", **GAS, "fmax": 1.0}]}, r"did you mean 'f_max' for 'fmax'\?"),
+    ({"muscle": [{"tendon": "x", **GAS, "f_max": "624.3"}]},
+     r"t.toml: muscle #1 \(tendon 'x'\): f_max must be a number, got '624.3' \(a string; write the number without quotes\)"),
+    ({"shape": {"v_max": "10"}, "muscle": [{"tendon": "x", **GAS}]},
+     r"t.toml: \[shape\]: v_max must be a number, got '10'"),
 ])
 def test_table_errors_name_the_muscle_and_the_problem(doc, match):
     with pytest.raises(ParameterError, match=match):
@@ -160,6 +167,10 @@ def test_load_refuses_rk4_files_it_cannot_parse_and_name_collisions(tmp_path):
 def test_load_table_errors_name_the_file(tmp_path):
     with pytest.raises(ParameterError, match="cannot read muscle table"):
         load_table(tmp_path / "none.toml")
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('[[muscle]]\ntendon = "bíceps"\n'.encode("latin-1"))
+    with pytest.raises(ParameterError, match=f"{latin}: not a UTF-8 text file \\(muscle table\\)"):
+        load_table(latin)
     bad = _write(tmp_path, "[[muscle]\n", "bad.toml")
     with pytest.raises(ParameterError, match="bad.toml: not valid TOML"):
         load_table(bad)

@@ -149,3 +149,67 @@ def test_muscle_entry_that_is_not_a_table_names_the_file_and_the_entry(tmp_path)
     # not "unknown field(s) ['A', 'S', 'V']" (the letters of the string taken as field names)
     with pytest.raises(ValueError, match=rf"{re.escape(str(path))}: muscle #1 .*table"):
         load_muscles(path)
+
+
+# --- strict files: nothing is silently ignored or converted (issue #9) ---------------------------
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    ("[shapes]\ntau = 0.02\n", r"has unknown top-level key\(s\) \['shapes'\]; allowed: \['muscle', 'shape'\] "
+                               r"\(did you mean 'shape' for 'shapes'\?\)"),
+    ("[[muscles]]\nname = 'X'\n", r"has unknown top-level key\(s\) \['muscles'\].*did you mean 'muscle' for 'muscles'"),
+    ("[meta]\nauthor = 'me'\n", r"has unknown top-level key\(s\) \['meta'\]; allowed: \['muscle', 'shape'\]$"),
+])
+def test_unknown_top_level_tables_are_errors_with_the_allowed_names(tmp_path, extra, message):
+    path = tmp_path / "top.toml"
+    path.write_text(extra + "\n" + _toml(SPEC_TABLE[:1]), encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(path))} {message}"):
+        load_muscles(path)
+
+
+def test_top_level_keys_before_any_table_are_errors(tmp_path):
+    path = tmp_path / "key.toml"
+    path.write_text("tau = 0.02\n" + _toml(SPEC_TABLE[:1]), encoding="utf-8")
+    with pytest.raises(ValueError, match=r"has unknown top-level key\(s\) \['tau'\]"):
+        load_muscles(path)
+
+
+def test_unknown_fields_suggest_the_nearest(tmp_path):
+    path = tmp_path / "near.toml"
+    path.write_text(_toml(SPEC_TABLE[:1]) + "fmax = 1.0\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"muscle #1 has unknown field\(s\) \['fmax'\]; allowed: .*"
+                                         r"\(did you mean 'f_max' for 'fmax'\?\)"):
+        load_muscles(path)
+
+
+@pytest.mark.parametrize(("old", "new", "where"), [
+    ("f_max = 4000.0", 'f_max = "4000"', "muscle 'SOL': f_max"),
+    ("l_opt = 0.04", "l_opt = '0.04'", "muscle 'SOL': l_opt"),
+    ("v_max = 6.0", "v_max = true", "muscle 'SOL': v_max"),
+])
+def test_numbers_given_as_strings_name_the_file_the_muscle_and_the_key(tmp_path, old, new, where):
+    path = tmp_path / "str.toml"
+    path.write_text(_toml(SPEC_TABLE[:1]).replace(old, new), encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(path))}: {where} must be a number, got "):
+        load_muscles(path)
+
+
+def test_a_string_in_shape_names_the_shape_table(tmp_path):
+    path = tmp_path / "shape_str.toml"
+    path.write_text(_toml(SPEC_TABLE[:1], shape='[shape]\ntau = "0.02"\n'), encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(path))}: \[shape\]: tau must be a number, got '0.02' "
+                                         r"\(a string; write the number without quotes\)"):
+        load_muscles(path)
+
+
+def test_a_file_that_is_not_utf8_names_itself(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(_toml(SPEC_TABLE[:1]).replace('"SOL"', '"SOLé"').encode("latin-1"))
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(path))}: not a UTF-8 text file \(muscle file\)"):
+        load_muscles(path)
+
+
+def test_a_byte_order_mark_is_accepted(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + _toml(SPEC_TABLE[:1]).encode("utf-8"))
+    assert load_muscles(path).names == ("SOL",)

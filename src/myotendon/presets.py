@@ -14,6 +14,11 @@ other :class:`~myotendon.params.MuscleParams` field, which overrides ``[shape]``
     l_slack = 0.23   # m
     v_max = 12.0     # l_opt/s
 
+Nothing else is accepted, so that a typing error is never silently ignored: an unknown table or
+key (``[shapes]``, ``fmax``) is an error listing the allowed names and the nearest one, a
+number given as a string (``f_max = "4000"``) is an error naming the file, the muscle and the
+key, and a file that is not UTF-8 text is an error naming the file.
+
 >>> from myotendon.presets import geyer_herr_2010
 >>> m = geyer_herr_2010()
 >>> m.names
@@ -24,8 +29,10 @@ other :class:`~myotendon.params.MuscleParams` field, which overrides ``[shape]``
 
 from __future__ import annotations
 
+import difflib
 import os
 import tomllib
+from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -34,16 +41,50 @@ from myotendon.errors import ParameterError
 from myotendon.params import PARAM_NAMES, MuscleParams, MuscleSet
 
 _FIELDS = set(PARAM_NAMES) | {"name"}
+_TOP_KEYS = ("muscle", "shape")
+"""The top-level tables of a muscle file: ``[shape]`` and ``[[muscle]]``."""
+
+
+def check_keys(where: str, what: str, keys: Iterable[str], allowed: Iterable[str]) -> None:
+    """Raise if ``keys`` has a name not in ``allowed``, listing the allowed names and the
+    nearest match of each unknown one.
+
+    >>> check_keys("m.toml", "top-level key(s)", ["shapes", "muscle"], _TOP_KEYS)
+    Traceback (most recent call last):
+        ...
+    myotendon.errors.ParameterError: m.toml has unknown top-level key(s) ['shapes']; allowed: ['muscle', 'shape'] (did you mean 'shape' for 'shapes'?)
+    """
+    known = sorted(allowed)
+    unknown = sorted(set(keys) - set(known))
+    if not unknown:
+        return
+    hints = []
+    for key in unknown:
+        near = difflib.get_close_matches(str(key), known, n=1, cutoff=0.5)
+        if near:
+            hints.append(f"{near[0]!r} for {key!r}")
+    hint = f" (did you mean {', '.join(hints)}?)" if hints else ""
+    raise ParameterError(f"{where} has unknown {what} {unknown}; allowed: {known}{hint}")
+
+
+def check_numbers(where: str, values: Mapping[str, Any]) -> None:
+    """Raise if a parameter of ``values`` (a key of :data:`~myotendon.params.PARAM_NAMES`) is
+    not a TOML number: ``f_max = "4000"`` is text, and is refused rather than converted."""
+    for key, value in values.items():
+        if key in PARAM_NAMES and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            kind = "a string" if isinstance(value, str) else f"a {type(value).__name__}"
+            fix = "; write the number without quotes" if isinstance(value, str) else ""
+            raise ParameterError(f"{where}: {key} must be a number, got {value!r} ({kind}{fix})")
 
 
 def muscles_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleSet:
     """Build a :class:`MuscleSet` from a parsed muscle document (see the module docstring)."""
+    check_keys(source, "top-level key(s)", doc, _TOP_KEYS)
     shape = doc.get("shape", {})
     if not isinstance(shape, dict):
         raise ParameterError(f"{source}: [shape] must be a table, got {shape!r}")
-    bad_shape = sorted(set(shape) - set(PARAM_NAMES))
-    if bad_shape:
-        raise ParameterError(f"{source}: [shape] has unknown field(s) {bad_shape}; allowed: {list(PARAM_NAMES)}")
+    check_keys(f"{source}: [shape]", "field(s)", shape, PARAM_NAMES)
+    check_numbers(f"{source}: [shape]", shape)
     entries = doc.get("muscle")
     if not isinstance(entries, list) or not entries:
         raise ParameterError(f"{source}: needs at least one [[muscle]] table")
@@ -51,11 +92,10 @@ def muscles_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleSet:
     for i, entry in enumerate(entries):
         if not isinstance(entry, dict):
             raise ParameterError(f"{source}: muscle #{i + 1} must be a table, got {entry!r}")
-        unknown = sorted(set(entry) - _FIELDS)
-        if unknown:
-            raise ParameterError(
-                f"{source}: muscle #{i + 1} has unknown field(s) {unknown}; allowed: {sorted(_FIELDS)}"
-            )
+        check_keys(f"{source}: muscle #{i + 1}", "field(s)", entry, _FIELDS)
+        name = entry.get("name")
+        check_numbers(f"{source}: muscle {name!r}" if isinstance(name, str) else f"{source}: muscle #{i + 1}",
+                      entry)
         values = {**shape, **entry}
         missing = [k for k in ("name", "f_max", "l_opt", "l_slack", "v_max") if k not in values]
         if missing:
@@ -71,12 +111,16 @@ def muscles_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleSet:
 
 
 def read_toml(path: str | os.PathLike[str], kind: str = "muscle file") -> dict[str, Any]:
-    """Parse a TOML file; unreadable or malformed files raise naming the file (and the line)."""
+    """Parse a TOML file; unreadable, non-UTF-8 or malformed files raise naming the file (and
+    the line)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark, as some editors write, is fine
     except OSError as e:
         raise ParameterError(f"cannot read {kind} {str(p)!r}: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise ParameterError(f"{p}: not a UTF-8 text file ({kind}): {e.reason} at byte "
+                             f"{e.start}; save it as UTF-8") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

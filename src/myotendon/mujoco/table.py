@@ -25,7 +25,8 @@ Precedence per field: the preset's value, then ``[shape]``, then the muscle's ow
 top-level ``ignore_tendons = ["ligament"]`` lists tendons of the model that are not muscles;
 every other tendon of the model must have a muscle (see :func:`match_tendons`). Parameters are
 validated by :class:`myotendon.params.MuscleParams`, and every error names the file and the
-muscle.
+muscle. As in a muscle file (:mod:`myotendon.presets`), an unknown table or key is an error
+listing the allowed names and the nearest one, and so is a number given as a string.
 
 >>> from myotendon.mujoco.table import table_from_dict
 >>> t = table_from_dict({"muscle": [{"tendon": "t1", "preset": "geyer_herr_2010:VAS",
@@ -44,7 +45,7 @@ from typing import Any
 
 from myotendon.errors import ParameterError
 from myotendon.params import PARAM_NAMES, MuscleParams, MuscleSet
-from myotendon.presets import PRESETS, read_toml
+from myotendon.presets import PRESETS, check_keys, check_numbers, read_toml
 
 __all__ = ["MuscleTable", "load_table", "match_tendons", "table_from_dict"]
 
@@ -88,17 +89,12 @@ def _preset_params(spec: object, where: str) -> dict[str, Any]:
 
 def table_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleTable:
     """Build a :class:`MuscleTable` from a parsed TOML document (see the module docstring)."""
-    unknown_top = sorted(set(doc) - _TOP_KEYS)
-    if unknown_top:
-        raise ParameterError(f"{source}: unknown top-level key(s) {unknown_top}; allowed: "
-                             f"{sorted(_TOP_KEYS)}")
+    check_keys(source, "top-level key(s)", doc, _TOP_KEYS)
     shape = doc.get("shape", {})
     if not isinstance(shape, dict):
         raise ParameterError(f"{source}: [shape] must be a table, got {shape!r}")
-    bad_shape = sorted(set(shape) - set(PARAM_NAMES))
-    if bad_shape:
-        raise ParameterError(f"{source}: [shape] has unknown field(s) {bad_shape}; allowed: "
-                             f"{list(PARAM_NAMES)}")
+    check_keys(f"{source}: [shape]", "field(s)", shape, PARAM_NAMES)
+    check_numbers(f"{source}: [shape]", shape)
     ignore = doc.get("ignore_tendons", [])
     if not isinstance(ignore, list) or not all(isinstance(x, str) for x in ignore):
         raise ParameterError(f"{source}: ignore_tendons must be a list of tendon names, "
@@ -118,10 +114,8 @@ def table_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleTable:
         if not isinstance(tendon, str) or not tendon:
             raise ParameterError(f"{where}: tendon must be the name of a tendon of the model, "
                                  f"got {tendon!r}")
-        unknown = sorted(set(entry) - _ENTRY_KEYS)
-        if unknown:
-            raise ParameterError(f"{where}: unknown field(s) {unknown}; allowed: "
-                                 f"{sorted(_ENTRY_KEYS)}")
+        check_keys(where, "field(s)", entry, _ENTRY_KEYS)
+        check_numbers(where, entry)
         if tendon in tendons:
             raise ParameterError(f"{where}: tendon {tendon!r} already has a muscle "
                                  f"(muscle #{tendons.index(tendon) + 1}); one muscle per tendon")
