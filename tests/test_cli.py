@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 import types
 
@@ -279,6 +280,21 @@ def test_toml_errors_are_usage_errors_naming_the_file(tmp_path):
     r = run("simulate", "--muscles", shapes, "--out", tmp_path / "out")
     assert r.exit_code == 2 and "did you mean 'shape' for 'shapes'?" in r.output
     assert not (tmp_path / "out").exists()
+
+
+def test_a_run_too_large_for_memory_is_a_one_line_usage_error(tmp_path):
+    r = run("simulate", "--duration", "3600", "--dt", "1e-9", "--out", tmp_path / "out")
+    assert r.exit_code == 2
+    message = r.stderr.strip().splitlines()[-1]
+    assert message.startswith("Error: the run would need 288 TiB of memory") and "MEMORY_MAX = 2 GiB" in message
+    assert "(--every >= " in message and "record=" not in message
+    assert not (tmp_path / "out").exists()
+    # a CSV input counts too: held at every step time, it cannot be thinned by --every
+    (tmp_path / "u.csv").write_text("time,VAS\n0,1\n3600,1\n")
+    r = run("simulate", "--excitation", tmp_path / "u.csv", "--duration", "3600", "--dt", "1e-6",
+            "--every", "1000000", "--out", tmp_path / "out")
+    assert r.exit_code == 2 and re.search(r"GiB for 1 CSV input\(s\) at the 3\d{9} step times", r.stderr)
+    assert "--every >=" not in r.stderr and "take fewer steps" in r.stderr
 
 
 def test_failure_exits_1_and_leaves_no_partial_files(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ from hypothesis import strategies as st
 from conftest import ACTIVATIONS, FIBRE_NORMS
 from myotendon import equilibrium, fiber_velocity, simulate
 from myotendon.params import MuscleParams, MuscleSet
-from myotendon.simulate import n_steps_for
+from myotendon.errors import ParameterError
+from myotendon.simulate import check_memory, n_steps_for
 from myotendon.trajectory import FIELDS
 
 METHODS = ("euler", "rk4", "implicit", "reference")
@@ -455,3 +457,34 @@ def test_a_callable_input_is_evaluated_once_per_step_time(vas):
     simulate(vas, 0.01, 1e-3, 0.31, u)
     # the step times 0..10 ms once each, plus the start (read before the run)
     assert len(calls) == 12 and sorted(set(np.round(calls, 12))) == list(np.round(np.arange(11) * 1e-3, 12))
+
+
+# --- memory: estimated before allocating (issue #9) ----------------------------------------------
+
+
+@pytest.mark.parametrize(("duration", "dt", "size"), [(1e4, 1e-4, "8.2 GiB"), (3600.0, 1e-9, "288 TiB")])
+def test_a_run_too_large_for_memory_is_refused_before_allocating(vas, duration, dt, size):
+    # the issue's examples: records of 1e8 steps (7 GB asked for without a word) and of 3.6e12
+    # (a raw allocation error); refused at once, with the size and what shrinks it
+    with pytest.raises(ParameterError, match=rf"^the run would need {re.escape(size)} of memory \(.* recorded steps "
+                                             r"x 1 muscle\(s\) x 9 field\(s\) x 8 bytes, plus times\), more than "
+                                             r"MEMORY_MAX = 2 GiB: record every k-th step only \(every >= \d+\), "
+                                             r"fewer fields \(record=\[\.\.\.\], 9 now\), or take fewer steps"):
+        simulate(vas, duration, dt, 0.31, 1.0)
+
+
+def test_memory_estimate_follows_record_and_every(vas, monkeypatch):
+    import importlib
+
+    sim_module = importlib.import_module("myotendon.simulate")
+
+    # the same run fits once the records are small enough
+    assert check_memory(10**8, 1, 1, 100) == (10**6 + 1) * 8 * 3
+    with pytest.raises(ParameterError, match=r"every >= 5\b"):
+        check_memory(10**8, 1, 9, 1)
+    # the estimate is what simulate checks: a small limit refuses a small run, and its advice works
+    monkeypatch.setattr(sim_module, "MEMORY_MAX", 4000)
+    with pytest.raises(ParameterError, match=r"\(every >= 3\)"):
+        simulate(vas, 0.1, 1e-3, 0.31, 1.0)
+    assert len(simulate(vas, 0.1, 1e-3, 0.31, 1.0, every=3).t) == 34
+    assert simulate(vas, 0.1, 1e-3, 0.31, 1.0, record=["f_se"], every=2).fields == ("f_se",)

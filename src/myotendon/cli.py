@@ -391,6 +391,11 @@ def _print_verdict(result) -> None:
 # --- simulate --------------------------------------------------------------------------------
 
 
+def _is_file(spec: str | None) -> bool:
+    """Whether a VALUE|FILE.csv option names a file."""
+    return spec is not None and (spec.strip().lower().endswith(".csv") or os.sep in spec)
+
+
 def _signal(spec: str | None, ms, t, *, option: str, quantity: str, low: float, high: float,
             low_open: bool, unit: str, default):
     """A VALUE (one number, or one per muscle separated by commas) or a FILE.csv."""
@@ -402,7 +407,7 @@ def _signal(spec: str | None, ms, t, *, option: str, quantity: str, low: float, 
     if spec is None:
         return default
     spec = spec.strip()
-    if spec.lower().endswith(".csv") or os.sep in spec:
+    if _is_file(spec):
         if not Path(spec).is_file():
             raise click.BadParameter(f"file {spec!r} does not exist", param_hint=option)
         try:
@@ -462,12 +467,23 @@ def simulate(muscles_spec: str, l_mtu_spec: str | None, u_spec: str, duration: f
     """
     import numpy as np
 
-    from myotendon.simulate import n_steps_for
+    from myotendon.errors import ParameterError
+    from myotendon.simulate import check_memory, n_steps_for
     from myotendon.simulate import simulate as run
+    from myotendon.trajectory import FIELDS
 
     ms = _resolve_muscles(muscles_spec, "'--muscles'")
     n_steps = n_steps_for(duration, dt)
-    t = np.arange(n_steps + 1) * dt
+    # memory, before anything is allocated: the records, and each CSV input interpolated onto
+    # the step times (twice: read, then copied by simulate) with its time column
+    n_csv = sum(_is_file(spec) for spec in (l_mtu_spec, u_spec))
+    try:
+        check_memory(n_steps, len(ms), len(FIELDS), every, every_name="--every", record_name=None,
+                     extra=8 * (n_steps + 1) * (1 + 2 * n_csv * len(ms)) if n_csv else 0,
+                     extra_what=f"{n_csv} CSV input(s) at the {n_steps + 1} step times")
+    except ParameterError as e:
+        raise click.UsageError(str(e)) from None
+    t = np.arange(n_steps + 1) * dt if n_csv else None
     l_mtu = _signal(l_mtu_spec, ms, t, option="'--l-mtu'", quantity="l_mtu", low=0.0, high=10.0,
                     low_open=True, unit="m", default=ms.l_opt + ms.l_slack)
     u = _signal(u_spec, ms, t, option="'--excitation'", quantity="excitation", low=0.0, high=1.0,

@@ -132,11 +132,24 @@ def _rows(table: NDArray[np.float64], sep: str) -> str:
                    for row in np.asarray(table, dtype=np.float64).tolist())
 
 
+_ROWS_PER_WRITE = 4096
+"""Rows formatted at a time: the text of a large table is never held whole in memory."""
+
+
+def _write_numbers(path: str | os.PathLike[str], head: str, table: NDArray[np.float64], sep: str) -> None:
+    """``head``, then the rows of ``table``, through :func:`atomic_path`, a block at a time."""
+    table = np.asarray(table, dtype=np.float64)
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(head)
+        for r0 in range(0, table.shape[0], _ROWS_PER_WRITE):
+            f.write(_rows(table[r0:r0 + _ROWS_PER_WRITE], sep))
+
+
 def write_csv(path: str | os.PathLike[str], labels: Sequence[str], table: NDArray[np.float64], *,
               meta: Mapping[str, Any] | None = None) -> list[Path]:
     """Write a numeric table as CSV: the header ``labels``, then one row per line, each number
     in the shortest form that reads back exactly (``repr``); ``meta``, if given, goes to the
-    sidecar :func:`sidecar_path`. Both through :func:`atomic_write`; returns the paths written.
+    sidecar :func:`sidecar_path`. Both through :func:`atomic_path`; returns the paths written.
 
     >>> import os, tempfile, numpy as np
     >>> path = os.path.join(tempfile.mkdtemp(), "t.csv")
@@ -150,7 +163,7 @@ def write_csv(path: str | os.PathLike[str], labels: Sequence[str], table: NDArra
     """
     _check_labels(path, labels)
     written = [] if meta is None else [_write_sidecar(path, meta)]
-    atomic_write(path, ",".join(labels) + "\n" + _rows(table, ","))
+    _write_numbers(path, ",".join(labels) + "\n", table, ",")
     return [Path(path), *written]
 
 
@@ -158,7 +171,7 @@ def write_sto(path: str | os.PathLike[str], labels: Sequence[str], table: NDArra
               name: str) -> None:
     """Write an OpenSim storage file (``.sto``): the header (``name``, ``version=1``, ``nRows``,
     ``nColumns``, ``inDegrees=no``, ``endheader``), then the tab-separated ``labels`` and one row
-    per line (shortest exact form, as :func:`write_csv`), through :func:`atomic_write`. Values as
+    per line (shortest exact form, as :func:`write_csv`), through :func:`atomic_path`. Values as
     given (SI: rad, not degrees).
 
     >>> import os, tempfile, numpy as np
@@ -171,7 +184,7 @@ def write_sto(path: str | os.PathLike[str], labels: Sequence[str], table: NDArra
     table = np.asarray(table, dtype=np.float64)
     head = (f"{name}\nversion=1\nnRows={table.shape[0]}\nnColumns={table.shape[1]}\n"
             "inDegrees=no\nendheader\n")
-    atomic_write(path, head + "\t".join(labels) + "\n" + _rows(table, "\t"))
+    _write_numbers(path, head + "\t".join(labels) + "\n", table, "\t")
 
 
 # --- result tables: named 1-D columns, numbers or text ----------------------------------------

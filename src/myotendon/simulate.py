@@ -158,6 +158,56 @@ def n_steps_for(duration: float, dt: float) -> int:
     return max(1, math.ceil(duration / dt * (1.0 - 1e-9)))
 
 
+# --- memory: estimated before anything is allocated ------------------------------------------
+
+MEMORY_MAX = 2 * 1024**3
+"""Largest memory [bytes] a run may ask for up front (2 GiB): :func:`simulate`'s recorded
+arrays, plus whatever a caller adds (the command line's interpolated CSV inputs). Above it,
+:func:`check_memory` raises naming the size and the options that shrink it."""
+
+
+def check_memory(n_steps: int, n_muscles: int, n_fields: int, every: int, *, extra: int = 0,
+                 extra_what: str = "", every_name: str = "every",
+                 record_name: str | None = "record") -> int:
+    """Bytes a run records (``n_steps // every + 1`` rows of ``n_fields`` float64 per muscle,
+    plus the step index and time of each row) plus ``extra``; returns them, or raises
+    :class:`~myotendon.errors.ParameterError` above :data:`MEMORY_MAX` with the size and the
+    options that shrink it (``every_name``, ``record_name``: how the caller spells them).
+
+    >>> check_memory(1000, 1, 9, 1)
+    88088
+    >>> check_memory(10**8, 1, 9, 1)
+    Traceback (most recent call last):
+        ...
+    myotendon.errors.ParameterError: the run would need 8.2 GiB of memory (100000001 recorded steps x 1 muscle(s) x 9 field(s) x 8 bytes, plus times), more than MEMORY_MAX = 2 GiB: record every k-th step only (every >= 5), fewer fields (record=[...], 9 now), or take fewer steps (a larger dt or a shorter duration)
+    """
+    n_rec = n_steps // every + 1
+    per_row = 8 * (n_muscles * n_fields + 2)
+    total = n_rec * per_row + extra
+    if total <= MEMORY_MAX:
+        return total
+    what = f"{n_rec} recorded steps x {n_muscles} muscle(s) x {n_fields} field(s) x 8 bytes, plus times"
+    if extra:
+        what += f"; {_bytes_text(extra)} for {extra_what}"
+    advice = []
+    rows = (MEMORY_MAX - extra) // per_row
+    if rows >= 1 and n_steps // rows + 1 > every:
+        advice.append(f"record every k-th step only ({every_name} >= {n_steps // rows + 1})")
+    if record_name is not None and n_fields > 1:
+        advice.append(f"fewer fields ({record_name}=[...], {n_fields} now)")
+    advice.append("take fewer steps (a larger dt or a shorter duration)")
+    raise ParameterError(f"the run would need {_bytes_text(total)} of memory ({what}), more than "
+                         f"MEMORY_MAX = {_bytes_text(MEMORY_MAX)}: {', '.join(advice[:-1])}"
+                         f"{', or ' if len(advice) > 1 else ''}{advice[-1]}")
+
+
+def _bytes_text(n: int) -> str:
+    for unit, size in (("TiB", 1024**4), ("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n} bytes"
+
+
 def simulate(
     muscles: MusclesLike,
     duration: float,
@@ -184,6 +234,9 @@ def simulate(
 
     ``record`` limits the stored fields (default: all of :data:`~myotendon.trajectory.FIELDS`);
     ``every`` stores every k-th step only (the first step always). ``progress`` shows a bar.
+    The records are allocated up front; a run whose records would take more than
+    :data:`MEMORY_MAX` (2 GiB) raises :class:`~myotendon.errors.ParameterError` before it starts,
+    naming the size and how ``record`` and ``every`` shrink it.
     Returns a :class:`~myotendon.trajectory.Trajectory`.
     """
     ms = as_muscle_set(muscles)
@@ -210,6 +263,7 @@ def simulate(
     implicit_start = l_ce0 is None and method in ("implicit", "bdf2")
     v_ce = np.zeros(n) if implicit_start else velocities(ms.packed, form, l_start, l_ce, a)
 
+    check_memory(n_steps, n, len(fields), every)  # before allocating: a typo in dt asks for TiB
     rec_steps = np.arange(0, n_steps + 1, every)
     n_rec = len(rec_steps)
     out = {f: np.empty((n_rec, n)) for f in fields}
