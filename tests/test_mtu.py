@@ -7,6 +7,7 @@ from the kernels under test.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -295,3 +296,32 @@ def test_equilibrium_broadcasts_per_muscle_inputs(gh2010, l_mtu_for):
     one_by_one = [float(equilibrium(MuscleSet([m]), L, ai)[0]) for m, L, ai in zip(gh2010, l_mtu, a)]
     np.testing.assert_array_equal(got, one_by_one)
     np.testing.assert_allclose(got / gh2010.l_opt, x, atol=1e-6)
+
+
+# --- a fibre longer than the whole unit is no equilibrium (issue #9) -----------------------------
+
+
+@pytest.mark.parametrize("a", [0.0, 0.5, 1.0])
+def test_a_fibre_longer_than_the_unit_is_an_error_naming_the_muscle(gh2010, a):
+    # the issue's example: SOL at l_mtu = 1 mm was "balanced" with a fibre of 16 mm
+    for m in gh2010:
+        with pytest.raises(EquilibriumError, match=rf"^muscle '{m.name}': no static equilibrium at l_mtu=0.001 m, "
+                                                   rf"a={a!r} \(gh2010\): the balanced fibre, l_ce = [0-9.e-]+ m, would "
+                                                   r"be longer than the whole muscle-tendon unit; l_mtu must be >= "):
+            equilibrium(m, 1e-3, a)
+
+
+def test_every_equilibrium_fits_inside_its_unit(gh2010):
+    # over units from far too short to stretched: an error, or a fibre no longer than the unit;
+    # the bound the error names is where solutions start
+    for m in gh2010:
+        for a in (0.0, 0.3, 1.0):
+            for l_mtu in np.geomspace(1e-4, 1.5 * (m.l_opt + m.l_slack), 40):
+                try:
+                    l_ce = float(equilibrium(m, l_mtu, a)[0])
+                except EquilibriumError as e:
+                    bound = float(re.search(r"l_mtu must be >= ([0-9.e-]+) m", str(e)).group(1))
+                    assert l_mtu < bound
+                    assert float(equilibrium(m, bound * (1 + 1e-6), a)[0]) <= bound * (1 + 1e-6)
+                else:
+                    assert 0.0 < l_ce <= l_mtu

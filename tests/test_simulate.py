@@ -488,3 +488,10 @@ def test_memory_estimate_follows_record_and_every(vas, monkeypatch):
         simulate(vas, 0.1, 1e-3, 0.31, 1.0)
     assert len(simulate(vas, 0.1, 1e-3, 0.31, 1.0, every=3).t) == 34
     assert simulate(vas, 0.1, 1e-3, 0.31, 1.0, record=["f_se"], every=2).fields == ("f_se",)
+
+
+def test_a_start_with_the_fibre_longer_than_the_unit_is_refused(gh2010):
+    from myotendon.errors import EquilibriumError
+
+    with pytest.raises(EquilibriumError, match="muscle 'SOL'.*longer than the whole muscle-tendon unit"):
+        simulate(gh2010.select(["SOL"]), 0.01, 1e-3, 1e-3, 1.0)

@@ -314,7 +314,10 @@ def equilibrium(muscles: MusclesLike, l_mtu: ArrayLike, a: ArrayLike, *,
     ``l_mtu`` [m] and ``a`` may be scalars or arrays of shape ``(n_muscles,)``. The root is
     bracketed and the residual is below 1e-12 F_max; where there is none (e.g. ``geyer2003`` with
     a slack tendon), :class:`~myotendon.errors.EquilibriumError` names the muscle, never falling
-    back to ``l_opt``.
+    back to ``l_opt``. So it does where the balance puts the fibre beyond the end of the unit,
+    ``l_ce > l_mtu`` (a unit far shorter than ``l_opt + l_slack``, whose slack tendon leaves the
+    fibre where the buffer holds it): the force balance knows no tendon shorter than zero, so
+    such an ``l_mtu`` is outside what the model describes.
 
     >>> from myotendon.presets import geyer_herr_2010
     >>> m = geyer_herr_2010().select(["VAS"])
@@ -337,6 +340,18 @@ def equilibrium(muscles: MusclesLike, l_mtu: ArrayLike, a: ArrayLike, *,
         raise EquilibriumError(
             f"muscle {ms.names[j]!r}: {EQ_MESSAGES[int(status[j])]} at l_mtu={float(l[j])!r} m, "
             f"a={float(act[j])!r} ({formulation}; l_slack={float(ms.l_slack[j])!r} m){hint}"
+        )
+    # the kernels solve the force balance alone, which has no notion of a tendon shorter than
+    # zero: with a slack tendon the fibre sits where the buffer holds it, however short l_mtu is
+    beyond = np.flatnonzero(out > l)
+    if beyond.size:
+        j = int(beyond[0])
+        raise EquilibriumError(
+            f"muscle {ms.names[j]!r}: no static equilibrium at l_mtu={float(l[j])!r} m, "
+            f"a={float(act[j])!r} ({formulation}): the balanced fibre, l_ce = {float(out[j])!r} m, "
+            f"would be longer than the whole muscle-tendon unit; l_mtu must be >= "
+            f"{float(out[j])!r} m at this activation (l_opt + l_slack = "
+            f"{float(ms.l_opt[j] + ms.l_slack[j]):.6g} m)"
         )
     return out
 
