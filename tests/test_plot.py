@@ -89,3 +89,12 @@ def test_trajectory_figure_with_some_fields(two):
 def test_muscle_colors_are_fixed():
     assert plot.muscle_color("VAS") == plot.MUSCLE_COLORS["VAS"]
     assert plot.muscle_color("XYZ", 1) != plot.muscle_color("XYZ", 2)
+
+
+def test_curves_of_a_muscle_with_a_short_tendon(tmp_path):
+    # the static force-length panel starts where the fibre still fits inside the unit
+    from myotendon import MuscleParams
+
+    short = MuscleParams("SHORT", 600.0, 0.12, 0.005, 10.0)
+    plot.save_figure(plot.plot_curves(short), tmp_path / "short.png")
+    assert (tmp_path / "short.png").stat().st_size > 0

@@ -139,7 +139,9 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         _panel_label(ax, "(c) tendon (series elastic)")
 
         ax = axs[1, 1]
-        l_lo = m.l_slack + 0.3 * m.l_opt
+        # from where the fibre still fits inside the unit: with a slack tendon the buffer holds it
+        # at up to (1 - w) l_opt, which a short tendon (l_slack < 0.14 l_opt) does not reach
+        l_lo = max(m.l_slack + 0.3 * m.l_opt, (1.0 - m.w) * m.l_opt)
         l_hi = m.l_slack * (1.0 + 1.2 * m.eps_ref) + 1.7 * m.l_opt
         l_mtu = np.linspace(l_lo, l_hi, 200)
         ms = MuscleSet([m.replace(name=f"{m.name}#{j}") for j in range(len(l_mtu))])
