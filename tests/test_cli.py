@@ -297,6 +297,35 @@ def test_a_run_too_large_for_memory_is_a_one_line_usage_error(tmp_path):
     assert "--every >=" not in r.stderr and "take fewer steps" in r.stderr
 
 
+def test_absurd_values_warn_in_one_line_on_stderr(tmp_path):
+    import warnings
+
+    before = warnings.showwarning
+    r = run("simulate", "--muscles", "VAS", "--l-mtu", "1.0", "--duration", "0.05", "--out", tmp_path)
+    assert r.exit_code == 0
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("warning:")]
+    assert lines == [ln for ln in r.stderr.splitlines() if "warning" in ln.lower()]     # nothing else
+    assert len(lines) == 1 and lines[0].startswith("warning: tendon force above 9 F_max")
+    assert "muscle 'VAS' 163 F_max at t=0 s (l_mtu = 1 m" in lines[0] and "warning" not in r.stdout
+    assert run("-q", "simulate", "--muscles", "VAS", "--l-mtu", "1.0", "--duration", "0.05",
+               "--out", tmp_path).stderr == ""
+    cm = tmp_path / "cm.toml"
+    cm.write_text('[[muscle]]\nname = "BIC"\nf_max = 600.0\nl_opt = 12\nl_slack = 0.2\nv_max = 10.0\n')
+    r = run("presets", "--muscles", cm, "--out", tmp_path / "p")
+    assert r.exit_code == 0
+    assert f"warning: {cm}: muscle 'BIC': l_opt = 12.0 m is above 1 m" in r.stderr
+    assert warnings.showwarning is before      # restored when the command ends
+
+
+def test_a_non_finite_force_exits_1(tmp_path):
+    huge = tmp_path / "huge.toml"
+    huge.write_text('[[muscle]]\nname = "HUGE"\nf_max = 1e308\nl_opt = 0.08\nl_slack = 0.23\nv_max = 12.0\n')
+    r = run("simulate", "--muscles", huge, "--l-mtu", "0.5", "--duration", "0.01", "--out", tmp_path / "o")
+    assert r.exit_code == 1
+    assert "FloatingPointError: muscle 'HUGE': f_pe is inf N at t=0.0 s" in r.stderr
+    assert not (tmp_path / "o" / "simulate.csv").exists()
+
+
 def test_failure_exits_1_and_leaves_no_partial_files(tmp_path):
     r = run("simulate", "--l-mtu", "0.1", "--formulation", "geyer2003", "--out", tmp_path)
     assert r.exit_code == 1

@@ -65,6 +65,7 @@ def test_each_bound_is_enforced_and_named(field, value):
         MuscleParams("VAS", **{**BASE, field: value})
 
 
+@pytest.mark.filterwarnings("ignore::myotendon.errors.PhysicalRangeWarning")  # legal, if absurd
 @pytest.mark.parametrize("field", list(SPEC_RANGES))
 def test_values_just_inside_each_bound_are_accepted(field):
     low, high = SPEC_RANGES[field]
@@ -265,3 +266,45 @@ def test_replace_derives_the_defaults_again_unless_they_were_given():
     assert given.replace(w=0.4).eps_pe == 0.5 and given.replace(w=0.4).eps_be == 0.2
     assert MuscleParams(**m.as_dict(derived=False)) == m
     assert m.as_dict()["tau_deact"] == 0.01 and m.as_dict(derived=False)["tau_deact"] is None
+
+
+# --- legal but absurd values warn (issue #9) ------------------------------------------------------
+
+
+@pytest.mark.parametrize(("field", "value", "text"), [
+    ("l_opt", 10.0, "l_opt = 10.0 m is above 1 m, outside the range of any real muscle (0.0001 to 1 m)"),
+    ("l_opt", 5e-5, "l_opt = 5e-05 m is below 0.0001 m"),
+    ("l_slack", 23.0, "l_slack = 23.0 m is above 2 m, outside the range of any real muscle (up to 2 m)"),
+    ("f_max", 6e5, "f_max = 600000.0 N is above 100000 N"),
+    ("v_max", 120.0, "v_max = 120.0 l_opt/s is above 50 l_opt/s"),
+    ("v_max", 0.05, "v_max = 0.05 l_opt/s is below 0.1 l_opt/s"),
+    ("eps_ref", 4.0, "eps_ref = 4.0 is above 0.2, outside the range of any real muscle (up to 0.2)"),
+    ("tau", 10.0, "tau = 10.0 s is above 1 s"),
+    ("tau_deact", 40.0, "tau_deact = 40.0 s is above 1 s"),
+])
+def test_values_far_outside_any_muscle_warn_naming_muscle_field_value_and_range(field, value, text):
+    from myotendon.errors import PhysicalRangeWarning
+    from myotendon.params import PHYSICAL_RANGES
+
+    assert field in PHYSICAL_RANGES
+    with pytest.warns(PhysicalRangeWarning, match=rf"^muscle 'X': {re.escape(text)}") as record:
+        MuscleParams("X", **{**BASE, field: value})
+    assert len(record) == 1 and record[0].filename == __file__   # points at the caller's line
+    assert issubclass(PhysicalRangeWarning, UserWarning)
+
+
+def test_real_muscles_do_not_warn_and_copies_warn_only_about_what_changes(recwarn):
+    from myotendon.errors import PhysicalRangeWarning
+    from myotendon.presets import geyer_herr_2010
+
+    for m in geyer_herr_2010():
+        m.replace(name=m.name + "2")
+    assert not [w for w in recwarn if issubclass(w.category, PhysicalRangeWarning)]
+    with pytest.warns(PhysicalRangeWarning, match="tau = 10.0 s") as record:
+        odd = MuscleParams("X", **BASE, tau=10.0)     # tau_deact follows tau: one warning, not two
+    assert len(record) == 1
+    recwarn.clear()
+    odd.replace(name="Y"), odd.replace(f_max=5000.0)  # noqa: B018 (nothing new is absurd)
+    assert not [w for w in recwarn if issubclass(w.category, PhysicalRangeWarning)]
+    with pytest.warns(PhysicalRangeWarning, match="muscle 'X': f_max = 200000.0 N"):
+        odd.replace(f_max=2e5)

@@ -213,3 +213,12 @@ def test_a_byte_order_mark_is_accepted(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + _toml(SPEC_TABLE[:1]).encode("utf-8"))
     assert load_muscles(path).names == ("SOL",)
+
+
+def test_an_absurd_value_in_a_file_warns_naming_the_file(tmp_path):
+    from myotendon.errors import PhysicalRangeWarning
+
+    path = tmp_path / "cm.toml"
+    path.write_text(_toml([("BIC", 600.0, 12.0, 10.0, 0.2)]), encoding="utf-8")   # l_opt typed in cm
+    with pytest.warns(PhysicalRangeWarning, match=rf"^{re.escape(str(path))}: muscle 'BIC': l_opt = 12.0 m is above 1 m"):
+        assert load_muscles(path)["BIC"].l_opt == 12.0

@@ -21,6 +21,9 @@ METHODS = ("euler", "rk4", "implicit", "reference")
 SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 """MTU speeds of the sweep, in v_max l_opt (lengthening positive)."""
 SWEEP_DURATION = 0.1
+_BEYOND_REAL_TENDONS = pytest.mark.filterwarnings("ignore::myotendon.errors.PhysicalRangeWarning")
+"""The sweep's fastest lengthening ramps stretch tendons past 3 eps_ref on purpose (it tests the
+numerics there, not physiology); the warning that says so is tested on its own below."""
 
 
 # --- the robustness sweep (issue #2) -----------------------------------------------------------
@@ -56,6 +59,7 @@ def _assert_sane(tr, ms):
     assert np.all((tr.a >= 0.0) & (tr.a <= 1.0))
 
 
+@_BEYOND_REAL_TENDONS
 @pytest.mark.parametrize("dt", [1e-3, 1e-2], ids=["1ms", "10ms"])
 def test_sweep_implicit_is_finite_and_physical(sweep, dt):
     ms, l0, speed, act = sweep
@@ -73,6 +77,7 @@ def test_sweep_implicit_is_finite_and_physical(sweep, dt):
     assert np.all(tr.f_se[~regular] <= 1e-5 * np.broadcast_to(ms.f_max, tr.f_se.shape)[~regular])
 
 
+@_BEYOND_REAL_TENDONS
 def test_sweep_ramp_as_callable_is_the_ramp_as_array(sweep):
     ms, l0, speed, act = sweep
     dt = 1e-2
@@ -82,6 +87,7 @@ def test_sweep_ramp_as_callable_is_the_ramp_as_array(sweep):
     np.testing.assert_array_equal(table.f_se, func.f_se)
 
 
+@_BEYOND_REAL_TENDONS
 @pytest.mark.parametrize("dt", [1e-3, 1e-2], ids=["1ms", "10ms"])
 def test_sweep_geyer2003_is_finite_and_physical(sweep, dt):
     ms, l0, speed, act = sweep
@@ -94,6 +100,7 @@ def test_sweep_geyer2003_is_finite_and_physical(sweep, dt):
     assert np.max(balance[inside]) <= 1e-5
 
 
+@_BEYOND_REAL_TENDONS
 @pytest.mark.parametrize("dt", [1e-3, 1e-2], ids=["1ms", "10ms"])
 def test_sweep_zero_activation_is_the_small_activation_limit(sweep, dt):
     ms, l0, speed, _ = sweep
@@ -117,6 +124,7 @@ _DOMAIN = dict(
 )
 
 
+@_BEYOND_REAL_TENDONS
 @settings(max_examples=40, deadline=None)
 @given(params=st.fixed_dictionaries(_DOMAIN),
        x0=st.floats(0.3, 1.8), strain0=st.floats(-0.05, 0.08), speed=st.floats(-1.0, 1.0),
@@ -495,3 +503,49 @@ def test_a_start_with_the_fibre_longer_than_the_unit_is_refused(gh2010):
 
     with pytest.raises(EquilibriumError, match="muscle 'SOL'.*longer than the whole muscle-tendon unit"):
         simulate(gh2010.select(["SOL"]), 0.01, 1e-3, 1e-3, 1.0)
+
+
+# --- outputs far outside any muscle's range (issue #9) -------------------------------------------
+
+
+def test_a_tendon_force_beyond_any_real_tendon_warns_naming_muscle_peak_and_length(trio, recwarn):
+    from myotendon.errors import PhysicalRangeWarning
+
+    # the issue's example: VAS held at l_mtu = 1 m (l_opt + l_slack = 0.31 m) pulls 163 F_max
+    vas = trio.select(["VAS"])
+    with pytest.warns(PhysicalRangeWarning, match=r"^tendon force above 9 F_max \(a tendon strain above 3 eps_ref, "
+                                                  r"beyond any real tendon\): muscle 'VAS' 163 F_max at t=0 s \(l_mtu = 1 m, "
+                                                  r"l_opt \+ l_slack = 0.31 m\)") as record:
+        simulate(vas, 0.01, 1e-3, 1.0, 1.0)
+    assert len(record) == 1 and record[0].filename == __file__
+    # from the lengths when the force is not recorded, for every method
+    for method in ("implicit", "reference"):
+        with pytest.warns(PhysicalRangeWarning, match="muscle 'VAS' 163 F_max"):
+            simulate(vas, 0.01, 1e-3, 1.0, 1.0, record=["l_mtu", "l_ce"], method=method)
+    # one warning for all the muscles concerned; the ordinary run says nothing
+    with pytest.warns(PhysicalRangeWarning, match=r"muscle 'VAS' .* F_max.*; muscle 'GLU' .* F_max"):
+        simulate(trio, 0.01, 1e-3, [1.0, 0.3, 1.0], 1.0)
+    with pytest.warns(PhysicalRangeWarning, match=r"; muscle 'GAS' .*; and 4 more muscle\(s\); is l_mtu in") as record:
+        simulate(trio_all := gh2010_all(), 0.01, 1e-3, 1.0, 1.0)   # seven muscles: three named, one line
+    assert len(record) == 1 and len(trio_all) == 7
+    recwarn.clear()
+    simulate(trio, 0.05, 1e-3, trio.l_opt + trio.l_slack * 1.1, 1.0)
+    assert not recwarn.list
+
+
+def gh2010_all():
+    from myotendon.presets import geyer_herr_2010
+
+    return geyer_herr_2010()
+
+
+def test_a_non_finite_force_is_an_error_naming_muscle_field_time_and_value():
+    import warnings
+
+    from myotendon.errors import PhysicalRangeWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PhysicalRangeWarning)
+        huge = MuscleParams("HUGE", 1e308, 0.08, 0.23, 12.0)   # legal: (0, inf)
+        with pytest.raises(FloatingPointError, match=r"^muscle 'HUGE': f_pe is inf N at t=0.0 s; forces must be finite"):
+            simulate(huge, 0.01, 1e-3, 0.5, 1.0)

@@ -8,7 +8,7 @@
 """
 
 from myotendon import curves, presets
-from myotendon.errors import EquilibriumError, MyotendonError, ParameterError
+from myotendon.errors import EquilibriumError, MyotendonError, ParameterError, PhysicalRangeWarning
 from myotendon.mtu import equilibrium, fiber_velocity, mtu_forces
 from myotendon.params import MuscleParams, MuscleSet
 from myotendon.simulate import simulate
@@ -18,5 +18,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "EquilibriumError", "MuscleParams", "MuscleSet", "MyotendonError", "ParameterError",
-    "Trajectory", "curves", "equilibrium", "fiber_velocity", "mtu_forces", "presets", "simulate",
+    "PhysicalRangeWarning", "Trajectory", "curves", "equilibrium", "fiber_velocity", "mtu_forces", "presets", "simulate",
 ]

@@ -4,7 +4,8 @@ A thin shell over the library (STYLE-ANCHORS rule 15): each subcommand parses it
 calls the library, writes CSV + PNG + a JSON summary into ``--out`` (through temporary names
 and renames) and prints a short table. Logs go to stderr (``-v``/``-q``), results to files and
 stdout. Usage errors (bad option values, unknown muscles, malformed input files) exit with
-code 2; failures while running exit with code 1. Heavy imports (Matplotlib, MuJoCo) happen
+code 2; failures while running exit with code 1. Warnings (a value legal but far outside the
+range of any muscle) are one line each on stderr, ``warning: ...``; ``-q`` hides them. Heavy imports (Matplotlib, MuJoCo) happen
 inside the commands, so ``--help`` stays quick.
 
 >>> from click.testing import CliRunner
@@ -21,6 +22,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -88,9 +90,26 @@ def main(verbose: int, quiet: int) -> None:
     level = logging.WARNING + 10 * (quiet - verbose)
     logging.basicConfig(level=max(logging.DEBUG, min(level, logging.CRITICAL)), stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s", force=True)
+    _one_line_warnings(click.get_current_context(), quiet=quiet > 0)
 
 
 # --- shared options and helpers --------------------------------------------------------------
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, ``warning: <message>`` (no file, line or source)."""
+    click.echo(f"warning: {' '.join(str(message).split())}", err=True)
+
+
+def _one_line_warnings(ctx: click.Context, *, quiet: bool) -> None:
+    """For the rest of the command: every warning (a value legal but outside the range of any
+    muscle, :class:`myotendon.errors.PhysicalRangeWarning`, among them) printed by
+    :func:`_show_warning`, or none with ``-q``; the previous handling comes back when the
+    command ends."""
+    ctx.with_resource(warnings.catch_warnings())
+    warnings.showwarning = _show_warning
+    if quiet:
+        warnings.simplefilter("ignore")
 
 
 def _out_option(default: str = "results") -> Callable:

@@ -1,10 +1,19 @@
-"""The package's exceptions.
+"""The package's exceptions and its warning.
 
 ``ParameterError`` is a ``ValueError``, so callers that catch ``ValueError`` catch bad parameters
 and bad inputs too. Messages follow one template: ``<name> must be <constraint>, got <value>``.
+``PhysicalRangeWarning`` flags a value that is legal but far outside the range of any real muscle
+(see :data:`myotendon.params.PHYSICAL_RANGES` and :func:`myotendon.simulate.simulate`); silence it
+with ``warnings.simplefilter("ignore", PhysicalRangeWarning)``, or make it an error with
+``"error"``.
 """
 
 from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import warnings
 
 
 class MyotendonError(Exception):
@@ -17,6 +26,28 @@ class ParameterError(MyotendonError, ValueError):
 
 class EquilibriumError(MyotendonError, ValueError):
     """The static force balance has no solution for the given length and activation."""
+
+
+class PhysicalRangeWarning(UserWarning):
+    """A value is legal but far outside the range of any real muscle (a number typed in the wrong
+    unit, an MTU length far beyond the muscle's reach); the message names it, its value and the
+    range it is outside of."""
+
+
+_PACKAGE = os.path.dirname(os.path.abspath(__file__))
+
+
+def warn_physical(message: str) -> None:
+    """Issue a :class:`PhysicalRangeWarning` pointing at the first caller outside the package (the
+    line that made the muscle or ran the simulation, not the package's own)."""
+    level, frame = 2, sys._getframe(1)
+    while frame is not None and (
+            frame.f_code.co_filename.startswith(_PACKAGE)
+            or frame.f_code.co_filename == dataclasses.__file__
+            or (frame.f_code.co_filename == "<string>" and frame.f_code.co_name == "__init__")):
+        level += 1
+        frame = frame.f_back
+    warnings.warn(message, PhysicalRangeWarning, stacklevel=level)
 
 
 def bad(name: str, constraint: str, value: object) -> ParameterError:

@@ -20,6 +20,7 @@ myotendon.errors.ParameterError: muscle 'X': f_max must be in (0, inf) [N], got 
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import math
 from collections.abc import Iterable, Iterator, Sequence
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 
 from myotendon import curves
 from myotendon.checks import name as check_name
-from myotendon.errors import ParameterError
+from myotendon.errors import ParameterError, warn_physical
 
 # Rows of the packed parameter array.
 P_F_MAX, P_L_OPT, P_L_SLACK, P_V_MAX = 0, 1, 2, 3
@@ -101,6 +102,7 @@ class MuscleParams:
                 object.__setattr__(self, name, float(value))
         for f in _NUMERIC:
             _check(self.name, f, getattr(self, f.name))
+        _warn_physical(self, _WARN_FIELDS.get())
 
     def replace(self, **changes: float | str | None) -> "MuscleParams":
         """A copy with some fields changed (validated again). Derived defaults follow their
@@ -111,7 +113,12 @@ class MuscleParams:
         >>> vas.replace(f_max=5000.0).f_max, vas.replace(tau=0.02).tau_deact
         (5000.0, 0.02)
         """
-        return dataclasses.replace(self, **{**self._derived_none(), **changes})
+        # warn only about what changes: an absurd value warned once, at the muscle's making
+        token = _WARN_FIELDS.set(frozenset(changes))
+        try:
+            return dataclasses.replace(self, **{**self._derived_none(), **changes})
+        finally:
+            _WARN_FIELDS.reset(token)
 
     def as_dict(self, *, derived: bool = True) -> dict[str, float | str | None]:
         """Field name -> value, in declaration order; with ``derived=False`` the derived
@@ -142,6 +149,39 @@ def _check(muscle: str, f: dataclasses.Field, value: float) -> None:
     ok = math.isfinite(value) and m["low"] < value < m["high"]
     if not ok:
         raise ParameterError(f"muscle {muscle!r}: {f.name} must be {_range_text(m)}, got {value!r}")
+
+
+PHYSICAL_RANGES: dict[str, tuple[float, float]] = {
+    "f_max": (0.0, 1e5),       # N: a human quadriceps is under 1e4 N
+    "l_opt": (1e-4, 1.0),      # m: fibres of 0.1 mm to 1 m
+    "l_slack": (0.0, 2.0),     # m
+    "v_max": (0.1, 50.0),      # l_opt/s: GH2010 takes 6-12
+    "eps_ref": (0.0, 0.2),     # tendon strain at F_max: 0.04 in GH2010
+    "tau": (0.0, 1.0),         # s: 0.01 in GH2010
+    "tau_deact": (0.0, 1.0),   # s
+}
+"""Range of each parameter over real muscles, wide on purpose: a value outside it is legal but
+is most likely typed in the wrong unit (``l_opt = 10``, metres for centimetres), and
+constructing the muscle warns with :class:`~myotendon.errors.PhysicalRangeWarning` naming the
+muscle, the field, its value and this range (a bound of 0 is no bound)."""
+
+_WARN_FIELDS: contextvars.ContextVar[frozenset[str] | None] = contextvars.ContextVar(
+    "myotendon_params_warn_fields", default=None)
+"""Fields a new muscle warns about (``None``: all); :meth:`MuscleParams.replace` sets the ones it
+changes, so copies of an absurd muscle do not warn again."""
+
+
+def _warn_physical(m: "MuscleParams", only: frozenset[str] | None) -> None:
+    for name, (low, high) in PHYSICAL_RANGES.items():
+        if (only is not None and name not in only) or (name in _DERIVED and name not in m._given):
+            continue
+        value = getattr(m, name)
+        if value > high or value < low:
+            unit = "" if PARAM_UNITS[name] == "1" else f" {PARAM_UNITS[name]}"
+            side = f"above {high:g}{unit}" if value > high else f"below {low:g}{unit}"
+            span = f"up to {high:g}{unit}" if low == 0.0 else f"{low:g} to {high:g}{unit}"
+            warn_physical(f"muscle {m.name!r}: {name} = {value!r}{unit} is {side}, outside the "
+                          f"range of any real muscle ({span}); a value in the wrong unit?")
 
 
 def param_ranges() -> dict[str, str]:

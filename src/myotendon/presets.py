@@ -17,7 +17,9 @@ other :class:`~myotendon.params.MuscleParams` field, which overrides ``[shape]``
 Nothing else is accepted, so that a typing error is never silently ignored: an unknown table or
 key (``[shapes]``, ``fmax``) is an error listing the allowed names and the nearest one, a
 number given as a string (``f_max = "4000"``) is an error naming the file, the muscle and the
-key, and a file that is not UTF-8 text is an error naming the file.
+key, and a file that is not UTF-8 text is an error naming the file. A value that is legal but
+outside the range of any real muscle (:data:`~myotendon.params.PHYSICAL_RANGES`, e.g.
+``l_opt = 10``) gives a :class:`~myotendon.errors.PhysicalRangeWarning` naming the file.
 
 >>> from myotendon.presets import geyer_herr_2010
 >>> m = geyer_herr_2010()
@@ -32,12 +34,13 @@ from __future__ import annotations
 import difflib
 import os
 import tomllib
+import warnings
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from myotendon.errors import ParameterError
+from myotendon.errors import ParameterError, PhysicalRangeWarning, warn_physical
 from myotendon.params import PARAM_NAMES, MuscleParams, MuscleSet
 
 _FIELDS = set(PARAM_NAMES) | {"name"}
@@ -77,6 +80,20 @@ def check_numbers(where: str, values: Mapping[str, Any]) -> None:
             raise ParameterError(f"{where}: {key} must be a number, got {value!r} ({kind}{fix})")
 
 
+def make_muscle(source: str, values: Mapping[str, Any]) -> MuscleParams:
+    """``MuscleParams(**values)``, with ``source`` (the file) in front of its
+    :class:`~myotendon.errors.PhysicalRangeWarning` messages."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PhysicalRangeWarning)
+        m = MuscleParams(**values)
+    for w in caught:
+        if issubclass(w.category, PhysicalRangeWarning):
+            warn_physical(f"{source}: {w.message}")
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return m
+
+
 def muscles_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleSet:
     """Build a :class:`MuscleSet` from a parsed muscle document (see the module docstring)."""
     check_keys(source, "top-level key(s)", doc, _TOP_KEYS)
@@ -101,7 +118,7 @@ def muscles_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleSet:
         if missing:
             raise ParameterError(f"{source}: muscle #{i + 1} is missing {missing}")
         try:
-            muscles.append(MuscleParams(**values))
+            muscles.append(make_muscle(source, values))
         except ParameterError as e:
             raise ParameterError(f"{source}: {e}") from None
     try:

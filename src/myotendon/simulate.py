@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon._jit import kernel
 from myotendon.activation import activation_decay
 from myotendon.checks import column, count, positive
-from myotendon.errors import ParameterError, bad
+from myotendon.errors import ParameterError, bad, warn_physical
 from myotendon.integrate import METHODS, advance, start_history
 from myotendon.mtu import (
     EXPLICIT_A_MIN,
@@ -280,7 +280,7 @@ def simulate(
             ks = rec_steps[r0:r0 + 4096]
             part = {key: val[r0 - 1:r0 - 1 + len(ks)] for key, val in states.items()}
             _store(ms, form, out, r0, part, _rows_at(l_sig, ks), _rows_at(u_sig, ks))
-        return Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta)
+        return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta))
 
     code = METHODS[method]
     explicit = method in ("euler", "rk4")
@@ -312,7 +312,7 @@ def simulate(
             bar.update(m)
     if bar is not None:
         bar.close()
-    return Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta)
+    return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta))
 
 
 def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:
@@ -325,6 +325,49 @@ def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:
             raise FloatingPointError(
                 f"muscle {ms.names[j]!r}: {name} became {float(arr[j])!r} by t={t!r} s; "
                 "inputs outside the documented domain? (method='implicit' is stable at any dt)")
+
+
+TENDON_FORCE_WARN = 9.0
+"""Tendon force [F_max] above which :func:`simulate` warns (a
+:class:`~myotendon.errors.PhysicalRangeWarning`): ``f_SE = 9`` at a tendon strain of
+``3 eps_ref``, well past where any real tendon tears (an MTU length beyond the muscle's reach)."""
+
+
+def _check_outputs(ms: MuscleSet, tr: Trajectory) -> Trajectory:
+    """The recorded forces: a non-finite one stops the run (FloatingPointError naming the muscle,
+    the field, the time and the value); a tendon force above :data:`TENDON_FORCE_WARN` F_max
+    (from ``f_se``, else from ``l_mtu`` and ``l_ce`` when recorded) warns, per muscle."""
+    for name in ("f_ce", "f_pe", "f_be", "f_se"):
+        arr = tr.data.get(name)
+        if arr is None or arr.size == 0 or (np.isfinite(arr.max()) and np.isfinite(arr.min())):
+            continue
+        r, j = (int(x) for x in np.argwhere(~np.isfinite(arr))[0])
+        raise FloatingPointError(
+            f"muscle {ms.names[j]!r}: {name} is {float(arr[r, j])!r} N at t={float(tr.t[r])!r} s; forces "
+            f"must be finite (parameters far outside any muscle's range? F_max = {float(ms.f_max[j])!r} N)")
+    if "f_se" in tr.data:
+        f_norm = tr.data["f_se"] / ms.f_max
+    elif "l_mtu" in tr.data and "l_ce" in tr.data:
+        strain = (tr.data["l_mtu"] - tr.data["l_ce"] - ms.l_slack) / ms.l_slack
+        f_norm = np.square(np.maximum(strain, 0.0) / ms.eps_ref)
+    else:
+        return tr
+    if f_norm.size == 0:
+        return tr
+    peaks = f_norm.max(axis=0)
+    over = [j for j in range(len(ms)) if peaks[j] > TENDON_FORCE_WARN]
+    if over:
+        parts = []
+        for j in over[:3]:
+            r = int(np.argmax(f_norm[:, j]))
+            where = f"l_mtu = {float(tr.data['l_mtu'][r, j]):.4g} m, " if "l_mtu" in tr.data else ""
+            parts.append(f"{ms.names[j]!r} {float(peaks[j]):.3g} F_max at t={float(tr.t[r]):.4g} s ({where}"
+                         f"l_opt + l_slack = {float(ms.l_opt[j] + ms.l_slack[j]):.4g} m)")
+        more = f"; and {len(over) - 3} more muscle(s)" if len(over) > 3 else ""
+        warn_physical(f"tendon force above {TENDON_FORCE_WARN:g} F_max (a tendon strain above 3 eps_ref, "
+                      f"beyond any real tendon): muscle {'; muscle '.join(parts)}{more}; is l_mtu in "
+                      "the muscle's reach?")
+    return tr
 
 
 def _warn_low_activation(method: str, value: float) -> bool:

@@ -45,7 +45,7 @@ from typing import Any
 
 from myotendon.errors import ParameterError
 from myotendon.params import PARAM_NAMES, MuscleParams, MuscleSet
-from myotendon.presets import PRESETS, check_keys, check_numbers, read_toml
+from myotendon.presets import PRESETS, check_keys, check_numbers, make_muscle, read_toml
 
 __all__ = ["MuscleTable", "load_table", "match_tendons", "table_from_dict"]
 
@@ -131,7 +131,7 @@ def table_from_dict(doc: dict[str, Any], source: str = "<dict>") -> MuscleTable:
             raise ParameterError(f"{where}: is missing {missing} (give them, or a preset)")
         name = entry.get("name", tendon)
         try:
-            muscles.append(MuscleParams(name=name, **values))
+            muscles.append(make_muscle(source, {"name": name, **values}))
         except ParameterError as e:
             raise ParameterError(f"{where}: {e}") from None
         tendons.append(tendon)
