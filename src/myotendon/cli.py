@@ -5,8 +5,8 @@ calls the library, writes CSV + PNG + a JSON summary into ``--out`` (through tem
 and renames) and prints a short table. Logs go to stderr (``-v``/``-q``), results to files and
 stdout. Usage errors (bad option values, unknown muscles, malformed input files) exit with
 code 2; failures while running exit with code 1. Warnings (a value legal but far outside the
-range of any muscle) are one line each on stderr, ``warning: ...``; ``-q`` hides them. Heavy imports (Matplotlib, MuJoCo) happen
-inside the commands, so ``--help`` stays quick.
+range of any muscle) are one line each on stderr, ``warning: ...``; ``-q`` hides them. Heavy
+imports (Matplotlib, MuJoCo) happen inside the commands, so ``--help`` stays quick.
 
 >>> from click.testing import CliRunner
 >>> result = CliRunner().invoke(main, ["experiment", "--help"])

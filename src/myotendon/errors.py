@@ -34,7 +34,7 @@ class PhysicalRangeWarning(UserWarning):
     range it is outside of."""
 
 
-_PACKAGE = os.path.dirname(os.path.abspath(__file__))
+_PACKAGE = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
 def warn_physical(message: str) -> None:
