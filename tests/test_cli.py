@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 import types
 
@@ -112,6 +113,10 @@ def test_simulate_values(tmp_path):
     assert s["per_muscle"]["VAS"]["final_force_N"] == pytest.approx(tr.f_se[-1, 0])
     assert (tmp_path / "simulate.sto").read_text().startswith("myotendon")
     assert "peak_force_N" in r.stdout
+    # a plain CSV (header first), its metadata beside it
+    assert (tmp_path / "simulate.csv").read_text().startswith("time,u:VAS,u:SOL,")
+    assert json.loads((tmp_path / "simulate.json").read_text())["units"]["f_se"] == "N"
+    assert "wrote 5 file(s)" in r.stdout
 
 
 def test_simulate_csv_inputs(tmp_path):
@@ -262,6 +267,63 @@ def test_malformed_toml(tmp_path):
     r = run("presets", "--muscles", bad, "--out", tmp_path / "out")
     assert r.exit_code == 2
     assert f"{bad}: not valid TOML" in r.output
+
+
+def test_toml_errors_are_usage_errors_naming_the_file(tmp_path):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('[[muscle]]\nname = "BÍC"\n'.encode("latin-1"))
+    r = run("presets", "--muscles", latin, "--out", tmp_path / "out")
+    assert r.exit_code == 2 and f"{latin}: not a UTF-8 text file" in r.output
+    shapes = tmp_path / "shapes.toml"
+    shapes.write_text('[shapes]\ntau = 0.02\n[[muscle]]\nname = "BIC"\nf_max = 600.0\nl_opt = 0.12\n'
+                      'l_slack = 0.2\nv_max = 10.0\n')
+    r = run("simulate", "--muscles", shapes, "--out", tmp_path / "out")
+    assert r.exit_code == 2 and "did you mean 'shape' for 'shapes'?" in r.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_run_too_large_for_memory_is_a_one_line_usage_error(tmp_path):
+    r = run("simulate", "--duration", "3600", "--dt", "1e-9", "--out", tmp_path / "out")
+    assert r.exit_code == 2
+    message = r.stderr.strip().splitlines()[-1]
+    assert message.startswith("Error: the run would need 288 TiB of memory") and "MEMORY_MAX = 2 GiB" in message
+    assert "(--every >= " in message and "record=" not in message
+    assert not (tmp_path / "out").exists()
+    # a CSV input counts too: held at every step time, it cannot be thinned by --every
+    (tmp_path / "u.csv").write_text("time,VAS\n0,1\n3600,1\n")
+    r = run("simulate", "--excitation", tmp_path / "u.csv", "--duration", "3600", "--dt", "1e-6",
+            "--every", "1000000", "--out", tmp_path / "out")
+    assert r.exit_code == 2 and re.search(r"GiB for 1 CSV input\(s\) at the 3\d{9} step times", r.stderr)
+    assert "--every >=" not in r.stderr and "take fewer steps" in r.stderr
+
+
+def test_absurd_values_warn_in_one_line_on_stderr(tmp_path):
+    import warnings
+
+    before = warnings.showwarning
+    r = run("simulate", "--muscles", "VAS", "--l-mtu", "1.0", "--duration", "0.05", "--out", tmp_path)
+    assert r.exit_code == 0
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("warning:")]
+    assert lines == [ln for ln in r.stderr.splitlines() if "warning" in ln.lower()]     # nothing else
+    assert len(lines) == 1 and lines[0].startswith("warning: tendon force above 9 F_max")
+    assert "muscle 'VAS' 163 F_max at t=0 s (l_mtu = 1 m" in lines[0] and "warning" not in r.stdout
+    assert run("-q", "simulate", "--muscles", "VAS", "--l-mtu", "1.0", "--duration", "0.05",
+               "--out", tmp_path).stderr == ""
+    cm = tmp_path / "cm.toml"
+    cm.write_text('[[muscle]]\nname = "BIC"\nf_max = 600.0\nl_opt = 12\nl_slack = 0.2\nv_max = 10.0\n')
+    r = run("presets", "--muscles", cm, "--out", tmp_path / "p")
+    assert r.exit_code == 0
+    assert f"warning: {cm}: muscle 'BIC': l_opt = 12.0 m is above 1 m" in r.stderr
+    assert warnings.showwarning is before      # restored when the command ends
+
+
+def test_a_non_finite_force_exits_1(tmp_path):
+    huge = tmp_path / "huge.toml"
+    huge.write_text('[[muscle]]\nname = "HUGE"\nf_max = 1e308\nl_opt = 0.08\nl_slack = 0.23\nv_max = 12.0\n')
+    r = run("simulate", "--muscles", huge, "--l-mtu", "0.5", "--duration", "0.01", "--out", tmp_path / "o")
+    assert r.exit_code == 1
+    assert "FloatingPointError: muscle 'HUGE': f_pe is inf N at t=0.0 s" in r.stderr
+    assert not (tmp_path / "o" / "simulate.csv").exists()
 
 
 def test_failure_exits_1_and_leaves_no_partial_files(tmp_path):

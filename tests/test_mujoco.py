@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 import sys
@@ -114,6 +115,13 @@ def test_table_presets_shape_and_overrides_take_precedence_in_order():
     ({"muscle": [{**GAS}]}, "tendon must be the name of a tendon"),
     ({"muscle": []}, r"needs at least one \[\[muscle\]\]"),
     ({"muscles": [{"tendon": "x", **GAS}]}, r"unknown top-level key\(s\) \['muscles'\]"),
+    ({"shapes": {"tau": 0.02}, "muscle": [{"tendon": "x", **GAS}]},
+     r"unknown top-level key\(s\) \['shapes'\]; allowed: .* \(did you mean 'shape' for 'shapes'\?\)"),
+    ({"muscle": [{"tendon": "x", **GAS, "fmax": 1.0}]}, r"did you mean 'f_max' for 'fmax'\?"),
+    ({"muscle": [{"tendon": "x", **GAS, "f_max": "624.3"}]},
+     r"t.toml: muscle #1 \(tendon 'x'\): f_max must be a number, got '624.3' \(a string; write the number without quotes\)"),
+    ({"shape": {"v_max": "10"}, "muscle": [{"tendon": "x", **GAS}]},
+     r"t.toml: \[shape\]: v_max must be a number, got '10'"),
 ])
 def test_table_errors_name_the_muscle_and_the_problem(doc, match):
     with pytest.raises(ParameterError, match=match):
@@ -159,6 +167,10 @@ def test_load_refuses_rk4_files_it_cannot_parse_and_name_collisions(tmp_path):
 def test_load_table_errors_name_the_file(tmp_path):
     with pytest.raises(ParameterError, match="cannot read muscle table"):
         load_table(tmp_path / "none.toml")
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('[[muscle]]\ntendon = "bíceps"\n'.encode("latin-1"))
+    with pytest.raises(ParameterError, match=f"{latin}: not a UTF-8 text file \\(muscle table\\)"):
+        load_table(latin)
     bad = _write(tmp_path, "[[muscle]\n", "bad.toml")
     with pytest.raises(ParameterError, match="bad.toml: not valid TOML"):
         load_table(bad)
@@ -279,17 +291,40 @@ def test_files_csv_and_sto(arm, tmp_path):
     res = arm.simulate(0.02, 0.1)
     csv_files = res.to_csv(tmp_path)
     sto_files = res.to_sto(tmp_path)
-    assert [p.name for p in csv_files] == ["joints.csv", "muscles.csv", "moment_arms.csv"]
+    assert [p.name for p in csv_files] == ["joints.csv", "joints.json", "muscles.csv", "muscles.json",
+                                           "moment_arms.csv", "moment_arms.json"]
+    assert all(p.exists() for p in csv_files)
     assert [p.name for p in sto_files] == ["joints.sto", "muscles.sto", "moment_arms.sto"]
     back = Trajectory.from_csv(tmp_path / "muscles.csv")
     np.testing.assert_array_equal(back.f_se, res.muscles.f_se)
-    joints = np.loadtxt(tmp_path / "joints.csv", delimiter=",", skiprows=2)
+    joints = np.loadtxt(tmp_path / "joints.csv", delimiter=",", skiprows=1)   # a plain table
     np.testing.assert_array_equal(joints[:, 1:3], res.qpos)
+    assert json.loads((tmp_path / "joints.json").read_text())["dt"] == res.meta["dt"]
     header = (tmp_path / "joints.sto").read_text().splitlines()
     assert "endheader" in header and header[header.index("endheader") + 1].split("\t")[1] == \
         "/jointset/shoulder/shoulder/value"
-    arms_header = (tmp_path / "moment_arms.csv").read_text().splitlines()[1].split(",")
+    arms_header = (tmp_path / "moment_arms.csv").read_text().splitlines()[0].split(",")
     assert "BRA@elbow" in arms_header and "BRA@shoulder" not in arms_header
+
+
+def test_joint_names_that_would_break_the_file_headers_are_refused_before_writing(tmp_path):
+    xml = _two(tmp_path).read_text().replace('joint name="za"', 'joint name="z&#9;a"')
+    model = mm.load(_write(tmp_path, xml, "tab.xml"), muscles={"muscle": [{"tendon": "ta", **GAS},
+                                                                         {"tendon": "tb", **GAS}]})
+    res = model.simulate(0.002, 0.1)
+    out = tmp_path / "out"
+    for writer in (res.to_csv, res.to_sto):
+        with pytest.raises(ParameterError, match=r"joint name in .*tab.xml \(it heads a CSV and .sto column\) must "
+                                                 r"be .*, got 'z\\ta' \(it contains a tab\)"):
+            writer(out)
+    assert not out.exists()
+
+
+def test_tendon_names_that_would_break_the_file_headers_are_refused_at_load(tmp_path):
+    xml = _two(tmp_path).read_text().replace('spatial name="ta"', 'spatial name="t,a"')
+    with pytest.raises(ParameterError, match=r"muscle #1 \(tendon 't,a'\): muscle name must be .*\(it contains a comma\)"):
+        mm.load(_write(tmp_path, xml, "comma.xml"), muscles={"muscle": [{"tendon": "t,a", **GAS},
+                                                                        {"tendon": "tb", **GAS}]})
 
 
 @pytest.mark.parametrize("kwargs, match", [

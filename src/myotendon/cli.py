@@ -4,8 +4,9 @@ A thin shell over the library (STYLE-ANCHORS rule 15): each subcommand parses it
 calls the library, writes CSV + PNG + a JSON summary into ``--out`` (through temporary names
 and renames) and prints a short table. Logs go to stderr (``-v``/``-q``), results to files and
 stdout. Usage errors (bad option values, unknown muscles, malformed input files) exit with
-code 2; failures while running exit with code 1. Heavy imports (Matplotlib, MuJoCo) happen
-inside the commands, so ``--help`` stays quick.
+code 2; failures while running exit with code 1. Warnings (a value legal but far outside the
+range of any muscle) are one line each on stderr, ``warning: ...``; ``-q`` hides them. Heavy
+imports (Matplotlib, MuJoCo) happen inside the commands, so ``--help`` stays quick.
 
 >>> from click.testing import CliRunner
 >>> result = CliRunner().invoke(main, ["experiment", "--help"])
@@ -21,6 +22,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -88,9 +90,26 @@ def main(verbose: int, quiet: int) -> None:
     level = logging.WARNING + 10 * (quiet - verbose)
     logging.basicConfig(level=max(logging.DEBUG, min(level, logging.CRITICAL)), stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s", force=True)
+    _one_line_warnings(click.get_current_context(), quiet=quiet > 0)
 
 
 # --- shared options and helpers --------------------------------------------------------------
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, ``warning: <message>`` (no file, line or source)."""
+    click.echo(f"warning: {' '.join(str(message).split())}", err=True)
+
+
+def _one_line_warnings(ctx: click.Context, *, quiet: bool) -> None:
+    """For the rest of the command: every warning (a value legal but outside the range of any
+    muscle, :class:`myotendon.errors.PhysicalRangeWarning`, among them) printed by
+    :func:`_show_warning`, or none with ``-q``; the previous handling comes back when the
+    command ends."""
+    ctx.with_resource(warnings.catch_warnings())
+    warnings.showwarning = _show_warning
+    if quiet:
+        warnings.simplefilter("ignore")
 
 
 def _out_option(default: str = "results") -> Callable:
@@ -221,8 +240,9 @@ def _written(paths: Sequence[Path]) -> None:
 def presets(muscles_spec: str | None, out: Path) -> None:
     """The preset muscles and their parameters, as a table.
 
-    Writes presets.csv (one row per muscle, SI units), presets.png (bars of F_max, lengths,
-    v_max) and presets_summary.json (values, units and allowed ranges).
+    Writes presets.csv (one row per muscle, SI units; its units in presets.json),
+    presets.png (bars of F_max, lengths, v_max) and presets_summary.json (values, units and
+    allowed ranges).
 
     \b
     Example:
@@ -251,8 +271,8 @@ def curves(muscle_spec: str, formulation: str, out: Path) -> None:
     """The element curves of a muscle, plotted.
 
     For each muscle: curves_NAME.png (f_L, f_PE, f_BE; f_V; f_SE; the static MTU force against
-    MTU length at four activations), curves_NAME.csv (the sampled curves) and
-    curves_NAME_summary.json (key points).
+    MTU length at four activations), curves_NAME.csv (the sampled curves; units in
+    curves_NAME.json) and curves_NAME_summary.json (key points).
 
     \b
     Example:
@@ -328,8 +348,8 @@ def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, 
     twitch      a short excitation pulse: activation and force time courses
     tetanus     sustained excitation: rise and relaxation times vs tau
 
-    Writes NAME_<table>.csv, NAME.png and NAME_summary.json into --out and prints the
-    per-muscle figures.
+    Writes NAME_<table>.csv (units in NAME_<table>.json), NAME.png and NAME_summary.json
+    into --out and prints the per-muscle figures.
 
     \b
     Example:
@@ -390,6 +410,11 @@ def _print_verdict(result) -> None:
 # --- simulate --------------------------------------------------------------------------------
 
 
+def _is_file(spec: str | None) -> bool:
+    """Whether a VALUE|FILE.csv option names a file."""
+    return spec is not None and (spec.strip().lower().endswith(".csv") or os.sep in spec)
+
+
 def _signal(spec: str | None, ms, t, *, option: str, quantity: str, low: float, high: float,
             low_open: bool, unit: str, default):
     """A VALUE (one number, or one per muscle separated by commas) or a FILE.csv."""
@@ -401,7 +426,7 @@ def _signal(spec: str | None, ms, t, *, option: str, quantity: str, low: float, 
     if spec is None:
         return default
     spec = spec.strip()
-    if spec.lower().endswith(".csv") or os.sep in spec:
+    if _is_file(spec):
         if not Path(spec).is_file():
             raise click.BadParameter(f"file {spec!r} does not exist", param_hint=option)
         try:
@@ -447,8 +472,9 @@ def simulate(muscles_spec: str, l_mtu_spec: str | None, u_spec: str, duration: f
     """A free simulation under prescribed MTU length and excitation.
 
     The muscles start in static equilibrium at a = u(0). Writes simulate.csv (the trajectory:
-    every field per muscle, SI units), simulate.sto (OpenSim storage), simulate.png and
-    simulate_summary.json, and prints final and peak values.
+    every field per muscle, SI units; its metadata and units in simulate.json), simulate.sto
+    (OpenSim storage), simulate.png and simulate_summary.json, and prints final and peak
+    values.
 
     CSV inputs have a header 'time,<muscle>,...' and are interpolated linearly onto the steps;
     their time column must cover [0, duration].
@@ -460,12 +486,23 @@ def simulate(muscles_spec: str, l_mtu_spec: str | None, u_spec: str, duration: f
     """
     import numpy as np
 
-    from myotendon.simulate import n_steps_for
+    from myotendon.errors import ParameterError
+    from myotendon.simulate import check_memory, n_steps_for
     from myotendon.simulate import simulate as run
+    from myotendon.trajectory import FIELDS
 
     ms = _resolve_muscles(muscles_spec, "'--muscles'")
     n_steps = n_steps_for(duration, dt)
-    t = np.arange(n_steps + 1) * dt
+    # memory, before anything is allocated: the records, and each CSV input interpolated onto
+    # the step times (twice: read, then copied by simulate) with its time column
+    n_csv = sum(_is_file(spec) for spec in (l_mtu_spec, u_spec))
+    try:
+        check_memory(n_steps, len(ms), len(FIELDS), every, every_name="--every", record_name=None,
+                     extra=8 * (n_steps + 1) * (1 + 2 * n_csv * len(ms)) if n_csv else 0,
+                     extra_what=f"{n_csv} CSV input(s) at the {n_steps + 1} step times")
+    except ParameterError as e:
+        raise click.UsageError(str(e)) from None
+    t = np.arange(n_steps + 1) * dt if n_csv else None
     l_mtu = _signal(l_mtu_spec, ms, t, option="'--l-mtu'", quantity="l_mtu", low=0.0, high=10.0,
                     low_open=True, unit="m", default=ms.l_opt + ms.l_slack)
     u = _signal(u_spec, ms, t, option="'--excitation'", quantity="excitation", low=0.0, high=1.0,
@@ -475,7 +512,8 @@ def simulate(muscles_spec: str, l_mtu_spec: str | None, u_spec: str, duration: f
     try:
         tr = run(ms, duration, dt, l_mtu, u, method=method, formulation=formulation, every=every,
                  progress=show and method != "reference")
-        paths = [out / "simulate.csv", out / "simulate.sto", out / "simulate.png", out / "simulate_summary.json"]
+        paths = [out / "simulate.csv", out / "simulate.sto", out / "simulate.png", out / "simulate_summary.json",
+                 out / "simulate.json"]
         tr.to_csv(paths[0])
         tr.to_sto(paths[1])
         from myotendon import plot

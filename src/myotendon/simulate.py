@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel
 from myotendon.checks import column, count, positive
-from myotendon.errors import ParameterError, bad
+from myotendon.errors import ParameterError, bad, warn_physical
 from myotendon.integrate import METHODS, SPECS, step_muscles
 from myotendon.mtu import (
     EXPLICIT_A_MIN,
@@ -164,6 +164,56 @@ def n_steps_for(duration: float, dt: float) -> int:
     return max(1, math.ceil(duration / dt * (1.0 - 1e-9)))
 
 
+# --- memory: estimated before anything is allocated ------------------------------------------
+
+MEMORY_MAX = 2 * 1024**3
+"""Largest memory [bytes] a run may ask for up front (2 GiB): :func:`simulate`'s recorded
+arrays, plus whatever a caller adds (the command line's interpolated CSV inputs). Above it,
+:func:`check_memory` raises naming the size and the options that shrink it."""
+
+
+def check_memory(n_steps: int, n_muscles: int, n_fields: int, every: int, *, extra: int = 0,
+                 extra_what: str = "", every_name: str = "every",
+                 record_name: str | None = "record") -> int:
+    """Bytes a run records (``n_steps // every + 1`` rows of ``n_fields`` float64 per muscle,
+    plus the step index and time of each row) plus ``extra``; returns them, or raises
+    :class:`~myotendon.errors.ParameterError` above :data:`MEMORY_MAX` with the size and the
+    options that shrink it (``every_name``, ``record_name``: how the caller spells them).
+
+    >>> check_memory(1000, 1, 9, 1)
+    88088
+    >>> check_memory(10**8, 1, 9, 1)
+    Traceback (most recent call last):
+        ...
+    myotendon.errors.ParameterError: the run would need 8.2 GiB of memory (100000001 recorded steps x 1 muscle(s) x 9 field(s) x 8 bytes, plus times), more than MEMORY_MAX = 2 GiB: record every k-th step only (every >= 5), fewer fields (record=[...], 9 now), or take fewer steps (a larger dt or a shorter duration)
+    """
+    n_rec = n_steps // every + 1
+    per_row = 8 * (n_muscles * n_fields + 2)
+    total = n_rec * per_row + extra
+    if total <= MEMORY_MAX:
+        return total
+    what = f"{n_rec} recorded steps x {n_muscles} muscle(s) x {n_fields} field(s) x 8 bytes, plus times"
+    if extra:
+        what += f"; {_bytes_text(extra)} for {extra_what}"
+    advice = []
+    rows = (MEMORY_MAX - extra) // per_row
+    if rows >= 1 and n_steps // rows + 1 > every:
+        advice.append(f"record every k-th step only ({every_name} >= {n_steps // rows + 1})")
+    if record_name is not None and n_fields > 1:
+        advice.append(f"fewer fields ({record_name}=[...], {n_fields} now)")
+    advice.append("take fewer steps (a larger dt or a shorter duration)")
+    raise ParameterError(f"the run would need {_bytes_text(total)} of memory ({what}), more than "
+                         f"MEMORY_MAX = {_bytes_text(MEMORY_MAX)}: {', '.join(advice[:-1])}"
+                         f"{', or ' if len(advice) > 1 else ''}{advice[-1]}")
+
+
+def _bytes_text(n: int) -> str:
+    for unit, size in (("TiB", 1024**4), ("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n} bytes"
+
+
 def simulate(
     muscles: MusclesLike,
     duration: float,
@@ -190,6 +240,9 @@ def simulate(
 
     ``record`` limits the stored fields (default: all of :data:`~myotendon.trajectory.FIELDS`);
     ``every`` stores every k-th step only (the first step always). ``progress`` shows a bar.
+    The records are allocated up front; a run whose records would take more than
+    :data:`MEMORY_MAX` (2 GiB) raises :class:`~myotendon.errors.ParameterError` before it starts,
+    naming the size and how ``record`` and ``every`` shrink it.
     Returns a :class:`~myotendon.trajectory.Trajectory`.
     """
     ms = as_muscle_set(muscles)
@@ -216,6 +269,7 @@ def simulate(
     implicit_start = l_ce0 is None and method in ("implicit", "bdf2")
     v_ce = np.zeros(n) if implicit_start else velocities(ms.packed, form, l_start, l_ce, a)
 
+    check_memory(n_steps, n, len(fields), every)  # before allocating: a typo in dt asks for TiB
     rec_steps = np.arange(0, n_steps + 1, every)
     n_rec = len(rec_steps)
     out = {f: np.empty((n_rec, n)) for f in fields}
@@ -232,7 +286,7 @@ def simulate(
             ks = rec_steps[r0:r0 + 4096]
             part = {key: val[r0 - 1:r0 - 1 + len(ks)] for key, val in states.items()}
             _store(ms, form, out, r0, part, _rows_at(l_sig, ks), _rows_at(u_sig, ks))
-        return Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta)
+        return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta))
 
     spec = SPECS[method]
     explicit = spec.explicit
@@ -264,7 +318,7 @@ def simulate(
             bar.update(m)
     if bar is not None:
         bar.close()
-    return Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta)
+    return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta))
 
 
 def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:
@@ -277,6 +331,49 @@ def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:
             raise FloatingPointError(
                 f"muscle {ms.names[j]!r}: {name} became {float(arr[j])!r} by t={t!r} s; "
                 "inputs outside the documented domain? (method='implicit' is stable at any dt)")
+
+
+TENDON_FORCE_WARN = 9.0
+"""Tendon force [F_max] above which :func:`simulate` warns (a
+:class:`~myotendon.errors.PhysicalRangeWarning`): ``f_SE = 9`` at a tendon strain of
+``3 eps_ref``, well past where any real tendon tears (an MTU length beyond the muscle's reach)."""
+
+
+def _check_outputs(ms: MuscleSet, tr: Trajectory) -> Trajectory:
+    """The recorded forces: a non-finite one stops the run (FloatingPointError naming the muscle,
+    the field, the time and the value); a tendon force above :data:`TENDON_FORCE_WARN` F_max
+    (from ``f_se``, else from ``l_mtu`` and ``l_ce`` when recorded) warns, per muscle."""
+    for name in ("f_ce", "f_pe", "f_be", "f_se"):
+        arr = tr.data.get(name)
+        if arr is None or arr.size == 0 or (np.isfinite(arr.max()) and np.isfinite(arr.min())):
+            continue
+        r, j = (int(x) for x in np.argwhere(~np.isfinite(arr))[0])
+        raise FloatingPointError(
+            f"muscle {ms.names[j]!r}: {name} is {float(arr[r, j])!r} N at t={float(tr.t[r])!r} s; forces "
+            f"must be finite (parameters far outside any muscle's range? F_max = {float(ms.f_max[j])!r} N)")
+    if "f_se" in tr.data:
+        f_norm = tr.data["f_se"] / ms.f_max
+    elif "l_mtu" in tr.data and "l_ce" in tr.data:
+        strain = (tr.data["l_mtu"] - tr.data["l_ce"] - ms.l_slack) / ms.l_slack
+        f_norm = np.square(np.maximum(strain, 0.0) / ms.eps_ref)
+    else:
+        return tr
+    if f_norm.size == 0:
+        return tr
+    peaks = f_norm.max(axis=0)
+    over = [j for j in range(len(ms)) if peaks[j] > TENDON_FORCE_WARN]
+    if over:
+        parts = []
+        for j in over[:3]:
+            r = int(np.argmax(f_norm[:, j]))
+            where = f"l_mtu = {float(tr.data['l_mtu'][r, j]):.4g} m, " if "l_mtu" in tr.data else ""
+            parts.append(f"{ms.names[j]!r} {float(peaks[j]):.3g} F_max at t={float(tr.t[r]):.4g} s ({where}"
+                         f"l_opt + l_slack = {float(ms.l_opt[j] + ms.l_slack[j]):.4g} m)")
+        more = f"; and {len(over) - 3} more muscle(s)" if len(over) > 3 else ""
+        warn_physical(f"tendon force above {TENDON_FORCE_WARN:g} F_max (a tendon strain above 3 eps_ref, "
+                      f"beyond any real tendon): muscle {'; muscle '.join(parts)}{more}; is l_mtu in "
+                      "the muscle's reach?")
+    return tr
 
 
 def _warn_low_activation(method: str, value: float) -> bool:

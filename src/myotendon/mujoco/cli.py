@@ -32,7 +32,8 @@ table; other columns are ignored), values in [0, 1] interpolated linearly to the
 times; its time column must cover 0 .. duration (one row: held throughout).
 
 \b
-Writes into DIR: joints.csv, muscles.csv, moment_arms.csv, the same as OpenSim .sto files,
+Writes into DIR: joints.csv, muscles.csv, moment_arms.csv (each with its metadata in a
+.json file of the same name), the same as OpenSim .sto files,
 joint_angles.png, muscle_forces.png, fibre_lengths.png, moment_arms.png and summary.json
 (the resolved settings and a digest of the run); --gif adds animation.gif.
 """
@@ -99,10 +100,12 @@ def run(model: Path, table: Path, excitation: str, duration: float, dt: float | 
     from myotendon.io import read_signal_csv
     from myotendon.mujoco.model import load
     from myotendon.mujoco.plots import save_figures
+    from myotendon.mujoco.result import check_column_names
     from myotendon.simulate import n_steps_for
 
     try:
         mm = load(model, muscles=table)
+        check_column_names(mm.joint_names, mm.dof_names, mm.names, str(model))
         step = float(mm.mj_model.opt.timestep) if dt is None else dt
         n_steps = n_steps_for(duration, step)
         u = exc if isinstance(exc, float) else read_signal_csv(
