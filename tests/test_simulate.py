@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from conftest import ACTIVATIONS, FIBRE_NORMS
 from myotendon import equilibrium, fiber_velocity, simulate
 from myotendon.params import MuscleParams, MuscleSet
-from myotendon.errors import ParameterError
+from myotendon.errors import EquilibriumError, ParameterError
 from myotendon.simulate import check_memory, n_steps_for
 from myotendon.trajectory import FIELDS
 
@@ -137,8 +137,13 @@ def test_random_muscles_never_give_nan(params, x0, strain0, speed, u0, u1, a0, d
     v = speed * m.v_max * m.l_opt
     # keep l_mtu positive over the run
     v = max(v, -0.9 * l_start / duration)
-    tr = simulate(m, duration, dt, lambda t: l_start + v * t,
-                  lambda t: u0 if t < duration / 2 else u1, a0=a0)
+    try:
+        tr = simulate(m, duration, dt, lambda t: l_start + v * t,
+                      lambda t: u0 if t < duration / 2 else u1, a0=a0)
+    except EquilibriumError as e:
+        # a start shorter than the balanced fibre is refused with a reason, never a NaN
+        assert "longer than the whole muscle-tendon unit" in str(e)
+        return
     for field in tr.fields:
         assert np.all(np.isfinite(tr.data[field])), field
     assert np.all(tr.f_se >= 0.0) and np.all(tr.l_ce > 0.0)
