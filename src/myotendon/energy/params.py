@@ -90,7 +90,8 @@ def muscle_mass(f_max: ArrayLike, l_opt: ArrayLike, specific_tension: ArrayLike 
 
 def _range_text(name: str) -> str:
     unit, low, high, low_open, _ = _FIELDS[name]
-    return f"in {'(' if low_open else '['}{low:g}, {high:g}] [{unit}]"
+    close = ")" if math.isinf(high) else "]"
+    return f"in {'(' if low_open else '['}{low:g}, {high:g}{close} [{unit}]"
 
 
 def _resolve(name: str, value: Value, names: tuple[str, ...], default: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -202,7 +203,7 @@ class MetabolicParams:
         if mass is not None and not isinstance(mass, Mapping):
             mass_given[:] = True  # a number or a full column gives every mass (NaN is then refused)
         if mass_given.any():
-            _check("mass", given[mass_given], tuple(np.array(names)[mass_given]))
+            _check("mass", given[mass_given], tuple(m for m, g in zip(names, mass_given) if g))
         final_mass = np.where(mass_given, given, computed)
         _check("mass", final_mass, names)
         packed = np.empty((N_METABOLIC, n))

@@ -382,7 +382,7 @@ def rates(m: Model | str, muscles: MusclesLike, params: MetabolicParams, *, u: A
 
         fl = np.ascontiguousarray(force_length(x, w=ms.w, c=ms.c), dtype=np.float64)
     else:
-        fl = _grid("f_l", f_l, shape, low=0.0)
+        fl = _grid("f_l", f_l, shape)
     out = rates_array(mod, params.packed, ms.packed, uu, aa, np.ascontiguousarray(x), vc, fa, fp,
                       np.ascontiguousarray(ft), fl)
     return _pack(out, mod, squeeze)
