@@ -15,7 +15,7 @@ import pytest
 
 import myotendon.mujoco as mm
 from myotendon.errors import ParameterError
-from myotendon.geometry import find_crossing_segment, moment_arm, path_length
+from myotendon.paths import find_crossing_segment, moment_arm, path_length
 from myotendon.mujoco import _capi
 from myotendon.mujoco.table import load_table, match_tendons, table_from_dict
 from myotendon.trajectory import Trajectory
@@ -231,7 +231,7 @@ def test_moment_arms_equal_minus_dl_dq_by_central_differences(arm, pose):
 
 
 def test_via_point_muscle_agrees_with_the_geometry_module(arm):
-    # the brachialis runs through sites only: myotendon.geometry must give MuJoCo's length
+    # the brachialis runs through sites only: myotendon.paths must give MuJoCo's length
     # and moment arm (the wrapping muscles are checked against finite differences above)
     m = arm.mj_model
     d = mujoco.MjData(m)

@@ -278,7 +278,7 @@ class MusculoskeletalModel:
         ``F`` applies the generalized force ``F * moment_arms(q)[i]``. Shape
         ``(n_muscles, n_dof)`` for ``qpos`` of shape ``(nq,)`` (default ``qpos0``), or
         ``(n_poses, n_muscles, n_dof)``. Computed by MuJoCo (``ten_J``), which includes wrapping;
-        for via-point paths it equals :func:`myotendon.geometry.moment_arm` (tested).
+        for via-point paths it equals :func:`myotendon.paths.moment_arm` (tested).
         """
         _, arms, single = self._at_poses(qpos, want_arms=True)
         return arms[0] if single else arms

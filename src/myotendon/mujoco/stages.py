@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 from myotendon._jit import STAGE_OPTIONS, kernel, select
 from myotendon.mtu import tension
 from myotendon.params import P_F_MAX
+from myotendon.paths.lever import lever_kernel
 
 __all__ = [
     "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
@@ -314,18 +315,11 @@ class LeverPaths(NamedTuple):
 
 @kernel(inline="always")
 def lever_link(paths, j, q):
-    """Length change [m] and lever [m] of link ``j`` at joint coordinate ``q``."""
+    """Length change [m], lever [m] and ``d(dl)/dphi`` [m/rad] of link ``j`` at joint
+    coordinate ``q`` (:func:`myotendon.paths.lever.lever_kernel` at ``phi = offset + sign q``)."""
     phi = paths.angle_offset[j] + paths.angle_sign[j] * q
-    s_rho_r0 = paths.sign[j] * paths.rho[j] * paths.r0[j]
-    if paths.has_max[j]:
-        dl = s_rho_r0 * (np.sin(phi - paths.phi_max[j]) - np.sin(paths.phi_ref[j] - paths.phi_max[j]))
-        lever = paths.r0[j] * np.cos(phi - paths.phi_max[j])
-        dl_dphi = s_rho_r0 * np.cos(phi - paths.phi_max[j])
-    else:
-        dl = s_rho_r0 * (phi - paths.phi_ref[j])
-        lever = paths.r0[j]
-        dl_dphi = s_rho_r0
-    return dl, lever, dl_dphi
+    return lever_kernel(phi, paths.r0[j], paths.rho[j], paths.phi_ref[j], paths.phi_max[j],
+                        paths.has_max[j], paths.sign[j])
 
 
 def _lever_sense(paths, engine, dt, l_now, l_new):

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from myotendon.geometry import (
+from myotendon.paths import (
     find_crossing_segment,
     joint_torque,
     moment_arm,
@@ -428,7 +428,7 @@ def test_random_paths_give_finite_consistent_outputs(points, tension, centre):
 @pytest.mark.parametrize("phi_max", [None, 1.2])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_lever_torque_is_virtual_work_when_rho_is_one(phi_max, sign):
-    from myotendon.geometry import lever_arm, lever_length_change, lever_torque
+    from myotendon.paths import lever_arm, lever_length_change, lever_torque
 
     phi = np.linspace(0.2, 2.5, 25)
     h = 1e-6
@@ -444,7 +444,7 @@ def test_lever_torque_is_virtual_work_when_rho_is_one(phi_max, sign):
 
 
 def test_lever_functions_reject_bad_arguments():
-    from myotendon.geometry import lever_length_change, lever_torque
+    from myotendon.paths import lever_length_change, lever_torque
 
     with pytest.raises(ValueError, match=r"r0 must be finite and > 0 \[m\], got -0.05"):
         lever_length_change(0.1, -0.05, 0.5, 0.0)

@@ -33,7 +33,7 @@ The path length and the moment arm of docs/model.md §6.
 Examples
 --------
 >>> import numpy as np
->>> from myotendon.geometry import path_length, moment_arm
+>>> from myotendon.paths import path_length, moment_arm
 >>> points = np.array([[-1.0, 0.1, 0.0], [1.0, 0.1, 0.0]])  # parent point, then child point
 >>> path_length(points)
 2.0
@@ -62,9 +62,6 @@ __all__ = [
     "find_crossing_segment",
     "joint_torque",
     "moment_arm",
-    "lever_length_change",
-    "lever_arm",
-    "lever_torque",
     "path_length_kernel",
     "segment_lengths_kernel",
     "path_velocity_kernel",
@@ -599,68 +596,3 @@ def _moment_arm_vector(
     out = np.empty(3)
     moment_arm_vector_kernel(pts[c], pts[c] - pts[c + 1], centre, out)
     return out
-
-
-# --- GH2010's joint-angle lever functions (docs/model.md §6), an alternative to via points ---------------
-
-
-def lever_length_change(phi: ArrayLike, r0: float, rho: float, phi_ref: float,
-                        phi_max: float | None = None, sign: float = 1.0) -> NDArray[np.float64]:
-    r"""MTU length change [m] of a GH2010 muscle at joint angle ``phi`` [rad] (docs/model.md §6).
-
-    Ankle and knee (``phi_max`` given):
-    :math:`\Delta l = s\,\rho\,r_0\,[\sin(\varphi - \varphi_{max}) - \sin(\varphi_{ref} - \varphi_{max})]`;
-    hip (``phi_max=None``): :math:`\Delta l = s\,\rho\,r_0\,(\varphi - \varphi_{ref})`.
-    ``r0`` [m] is the maximum lever, ``rho`` the fraction of the path change that reaches the
-    MTU (it scales the length change only, not the lever), ``sign`` ``s = ±1`` whether growing
-    ``phi`` lengthens (+1) or shortens (-1) the muscle. ``l_mtu = l_opt + l_slack + Δl`` at
-    GH2010's reference posture.
-
-    >>> round(float(lever_length_change(0.1, r0=0.05, rho=0.5, phi_ref=0.0)), 6)
-    0.0025
-    """
-    phi = np.asarray(phi, dtype=np.float64)
-    _lever_args(r0, rho, sign)
-    if phi_max is None:
-        return sign * rho * r0 * (phi - phi_ref)
-    return sign * rho * r0 * (np.sin(phi - phi_max) - np.sin(phi_ref - phi_max))
-
-
-def lever_arm(phi: ArrayLike, r0: float, phi_max: float | None = None) -> NDArray[np.float64]:
-    """GH2010 lever [m] at joint angle ``phi`` [rad]: ``r0 cos(phi - phi_max)``, or ``r0`` for the
-    hip (``phi_max=None``) (docs/model.md §6).
-
-    >>> float(lever_arm(0.3, r0=0.05, phi_max=0.3))
-    0.05
-    """
-    phi = np.asarray(phi, dtype=np.float64)
-    _lever_args(r0, 1.0, 1.0)
-    if phi_max is None:
-        return np.full(phi.shape, float(r0))[()]
-    return r0 * np.cos(phi - phi_max)
-
-
-def lever_torque(tension: ArrayLike, phi: ArrayLike, r0: float, phi_max: float | None = None,
-                 sign: float = 1.0) -> NDArray[np.float64]:
-    """Joint torque [N·m] of a GH2010 muscle of tension ``tension`` [N]: ``-s F r(phi)``.
-
-    The muscle pulls against the direction that lengthens it; with ``rho = 1`` this is the
-    virtual-work torque ``-F d(Δl)/dphi``, and with ``rho < 1`` the lever, not the length
-    change, sets it (docs/model.md §6: ``rho`` scales only the length change).
-
-    >>> float(lever_torque(1000.0, 0.0, r0=0.05, sign=1.0))
-    -50.0
-    """
-    f = np.asarray(tension, dtype=np.float64)
-    if not np.all(np.isfinite(f) & (f >= 0.0)):
-        raise bad("tension", "finite and >= 0 [N]", f)
-    return -sign * f * lever_arm(phi, r0, phi_max)
-
-
-def _lever_args(r0: float, rho: float, sign: float) -> None:
-    if not (math.isfinite(r0) and r0 > 0.0):
-        raise bad("r0", "finite and > 0 [m]", r0)
-    if not (math.isfinite(rho) and rho > 0.0):
-        raise bad("rho", "finite and > 0", rho)
-    if sign not in (1.0, -1.0):
-        raise bad("sign", "+1 or -1", sign)
