@@ -144,7 +144,7 @@ def test_demo(tmp_path):
     assert r.exit_code == 0, r.output
     html = (tmp_path / "index.html").read_text()
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert len(pngs) == 8
+    assert len(pngs) == 9  # presets, 2 curves, 5 classic experiments, energy
     for png in pngs:
         assert f"src='{png}'" in html
     summary = json.loads((tmp_path / "summary.json").read_text())

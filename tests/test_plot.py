@@ -29,6 +29,7 @@ def results(two):
         "isokinetic": ex.isokinetic(two, speeds=[-0.25, 0.25]),
         "twitch": ex.twitch(two),
         "tetanus": ex.tetanus(two, stimulus=0.2, duration=0.3),
+        "energy": ex.energy(two, velocities=[-0.5, 0.0, 0.5]),
     }
 
 

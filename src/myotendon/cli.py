@@ -301,6 +301,8 @@ _PRINT_KEYS = {
                "force_time_to_peak_s", "force_half_relaxation_s"],
     "tetanus": ["a_rise_63_s", "tau_s", "a_fall_37_s", "tau_deact_s", "force_rise_10_90_s",
                 "force_fall_90_10_s"],
+    "energy": ["mass_kg", "wang2012_total_isometric_W", "bhargava2004_total_isometric_W",
+               "umberger2010_total_isometric_W", "bhargava2004_total_fastest_shortening_W"],
 }
 
 # the options each experiment takes, beyond --muscle/--dt/--formulation
@@ -310,6 +312,7 @@ _EXPERIMENT_OPTIONS = {
     "isokinetic": {"speeds"},
     "twitch": {"pulse"},
     "tetanus": {"stimulus"},
+    "energy": set(),
 }
 
 
@@ -320,7 +323,7 @@ def _summary_rows(result) -> tuple[list[str], list[list[Any]]]:
 
 
 @main.command()
-@click.argument("name", type=click.Choice(["isometric", "isotonic", "isokinetic", "twitch", "tetanus"]))
+@click.argument("name", type=click.Choice(["isometric", "isotonic", "isokinetic", "twitch", "tetanus", "energy"]))
 @click.option("--muscle", "--muscles", "muscle_spec", metavar="NAME[,NAME]|FILE.toml",
               help="Muscles (default: all seven presets).")
 @click.option("--activations", type=FloatList(0.0, 1.0, low_open=True),
@@ -339,7 +342,7 @@ def _summary_rows(result) -> tuple[list[str], list[list[Any]]]:
 @_out_option()
 def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, speeds, pulse, stimulus,
                dt, plot_muscle, formulation: str, out: Path) -> None:
-    """Run one classic experiment: isometric, isotonic, isokinetic, twitch or tetanus.
+    """Run one experiment: isometric, isotonic, isokinetic, twitch, tetanus or energy.
 
     \b
     isometric   force-length sweep at several activations (vs a f_L + f_PE)
@@ -347,6 +350,7 @@ def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, 
     isokinetic  constant-speed MTU ramps, shortening and lengthening
     twitch      a short excitation pulse: activation and force time courses
     tetanus     sustained excitation: rise and relaxation times vs tau
+    energy      metabolic heat and work rates vs fibre velocity (Wang, Bhargava, Umberger)
 
     Writes NAME_<table>.csv (units in NAME_<table>.json), NAME.png and NAME_summary.json
     into --out and prints the per-muscle figures.
@@ -369,6 +373,9 @@ def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, 
 
         raise click.BadParameter(unknown_muscle_message(plot_muscle, ms.names), param_hint="'--plot-muscle'")
     options: dict[str, Any] = dict(given, formulation=formulation)
+    if dt is not None and name == "energy":
+        raise click.UsageError("--dt does not apply to the energy experiment (it evaluates rates at states, "
+                               "simulating nothing)")
     if dt is not None:
         options["dt"] = dt
     out = _prepare_out(out)

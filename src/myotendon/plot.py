@@ -485,8 +485,55 @@ def plot_stimulus(result: ExperimentResult, muscle: str | None = None):
     return fig
 
 
+def plot_energy(result: ExperimentResult, muscle: str | None = None):
+    """Energy experiment: each model's terms against fibre velocity for one muscle, and every
+    muscle's total per kg (Bhargava 2004)."""
+    import matplotlib.pyplot as plt
+
+    m = _pick(result, muscle)
+    labels = {"wang2012": "Wang 2012 (SCONE)", "bhargava2004": "Bhargava 2004 (OpenSim)",
+              "umberger2010": "Umberger 2010 (OpenSim)"}
+    terms = [("rate_activation", "activation"), ("rate_maintenance", "maintenance"),
+             ("rate_activation_maintenance", "activation + maintenance"), ("rate_shortening", "shortening heat"),
+             ("rate_work", "mechanical work"), ("rate_total", "total")]
+    with style():
+        fig, axes = plt.subplots(1, 4, figsize=(16, 4.4))
+        top = max(float(np.nanmax(result.select("points", muscle=m, model=k)["rate_total"])) for k in labels)
+        for ax, (model, title) in zip(axes[:3], labels.items()):
+            rows = result.select("points", muscle=m, model=model)
+            for k, (col, label) in enumerate(terms):
+                y = rows[col]
+                if np.all(np.isnan(y)):
+                    continue
+                ax.plot(rows["v_norm"], y, label=label, color=f"C{k}",
+                        lw=2.2 if col == "rate_total" else 1.4, ls="-" if col == "rate_total" else "--")
+            ax.axhline(0.0, color="0.6", lw=0.8)
+            ax.axvline(0.0, color="0.6", lw=0.8)
+            ax.set_title(f"{m}: {title}", loc="left")
+            ax.set_xlabel("fibre velocity [v_max l_opt] (lengthening +)")
+            # one scale for the three models; the lengthening work and the heat that offsets it
+            # (no negative total) run off it
+            ax.set_ylim(-1.0 * top, 1.6 * top)
+            ax.set_ylabel("rate [W]")
+        axes[1].text(0.98, 0.03, "lengthening: the heat offsets\nthe negative work, total >= 0",
+                     transform=axes[1].transAxes, ha="right", va="bottom", fontsize=8, color="0.3")
+        axes[1].legend(loc="upper center", fontsize=8)
+        axes[2].legend(loc="upper center", fontsize=8)
+        ax = axes[3]
+        for j, name in enumerate(result.muscles):
+            rows = result.select("points", muscle=name, model="bhargava2004")
+            ax.plot(rows["v_norm"], rows["rate_total_per_kg"], color=muscle_color(name, j), label=name)
+        ax.axvline(0.0, color="0.6", lw=0.8)
+        ax.set_title("every muscle: total per kg (Bhargava)", loc="left")
+        ax.set_xlabel("fibre velocity [v_max l_opt] (lengthening +)")
+        ax.set_ylabel("rate [W/kg]")
+        ax.legend(fontsize=8, ncol=2)
+        fig.tight_layout()
+    return fig
+
+
 _PLOTS = {"isometric": plot_isometric, "isotonic": plot_isotonic, "isokinetic": plot_isokinetic,
-          "twitch": plot_stimulus, "tetanus": plot_stimulus}
+          "twitch": plot_stimulus, "tetanus": plot_stimulus, "energy": plot_energy}
 
 
 def plot_experiment(result: ExperimentResult, muscle: str | None = None):

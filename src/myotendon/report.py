@@ -149,6 +149,16 @@ def experiment_caption(result: ExperimentResult, muscle: str = "VAS") -> str:
                 f"= tau_deact; the force lags it and peaks at {r['force_time_to_peak_s'] * 1e3:.1f} ms. (b) The active "
                 f"force of each muscle, normalized: muscles with long, compliant tendons (SOL, GAS) twitch slower "
                 f"and weaker, because the fibre must shorten to stretch the tendon.")
+    if result.name == "energy":
+        r = per[m]
+        return (f"Metabolic rates against contraction velocity. {m} ({r['mass_kg']:.2f} kg, slow-twitch fraction "
+                f"{r['slow_twitch']:g}) fully excited with the fibre at l_opt, at fibre velocities from v_max "
+                f"shortening to v_max lengthening, each in force balance. Per model, every term (dashed) and the "
+                f"muscle's total (solid): Wang 2012 counts positive work only and has no floor; Bhargava 2004 and "
+                f"Umberger 2010 (OpenSim's defaults) count negative work while lengthening and raise the heat so that "
+                f"the total never falls below 0. Isometric totals: Wang {r['wang2012_total_isometric_W']:.0f} W, "
+                f"Bhargava {r['bhargava2004_total_isometric_W']:.0f} W, Umberger {r['umberger2010_total_isometric_W']:.0f} W. "
+                f"Right: every muscle's Bhargava total per kg, highest in fast shortening, where the work is done.")
     if result.name == "tetanus":
         r = per[m]
         return (f"Tetanus: sustained excitation for {result.meta['stimulus_s']:g} s from rest, then off. (a) {m}: "

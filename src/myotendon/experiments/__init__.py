@@ -13,6 +13,8 @@ the analytic ones they should match.
   ``f_V`` where the fibre passes ``l_opt``.
 - :func:`twitch` and :func:`tetanus`: a short pulse or sustained excitation from rest; rise and
   relaxation times compared with the activation time constants.
+- :func:`energy`: metabolic heat and work rates of each term against fibre velocity
+  (:mod:`myotendon.energy`).
 
 "Analytic" always means the model's own static or force-velocity relation evaluated with the
 kernels of :mod:`myotendon.curves` / :mod:`myotendon.mtu` at the *measured* state, never a
@@ -41,6 +43,7 @@ from myotendon.experiments.common import (
     static_mtu_length,
     tendon_length,
 )
+from myotendon.experiments.energy import DEFAULT_VELOCITIES, energy
 from myotendon.experiments.isokinetic import DEFAULT_SPEEDS, isokinetic
 from myotendon.experiments.isometric import DEFAULT_ACTIVATIONS, DEFAULT_LENGTHS, isometric
 from myotendon.experiments.isotonic import DEFAULT_LOADS, force_clamp, isotonic
@@ -48,14 +51,14 @@ from myotendon.experiments.result import COLUMNS, ExperimentResult
 from myotendon.experiments.stimulus import tetanus, twitch
 
 __all__ = [
-    "COLUMNS", "DEFAULT_ACTIVATIONS", "DEFAULT_LENGTHS", "DEFAULT_LOADS", "DEFAULT_SPEEDS",
-    "EXPERIMENTS", "ExperimentResult", "THRESHOLDS", "force_clamp", "isokinetic", "isometric",
+    "COLUMNS", "DEFAULT_ACTIVATIONS", "DEFAULT_VELOCITIES", "DEFAULT_LENGTHS", "DEFAULT_LOADS", "DEFAULT_SPEEDS",
+    "EXPERIMENTS", "ExperimentResult", "energy", "THRESHOLDS", "force_clamp", "isokinetic", "isometric",
     "isotonic", "static_force_norm", "static_mtu_length", "tendon_length", "tetanus", "twitch",
 ]
 
 EXPERIMENTS: dict[str, Callable[..., ExperimentResult]] = {
     "isometric": isometric, "isotonic": isotonic, "isokinetic": isokinetic,
-    "twitch": twitch, "tetanus": tetanus,
+    "twitch": twitch, "tetanus": tetanus, "energy": energy,
 }
 """Experiment name -> function."""
 
