@@ -67,6 +67,7 @@ from myotendon.mujoco.stages import (
     apply_tension,
     check_termination,
     control,
+    meter,
     record_paths,
     sense_paths,
 )
@@ -120,6 +121,7 @@ def _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
         return False
     cond = check_termination(term, engine, k)
     counters[C_CLAMPED] += control(ctrl, k, engine, muscles, state)
+    meter(muscles.meter, muscles, state, k)
     if cond >= 0 or k % rec.every == 0:
         row = counters[C_ROW]
         if row < rec.step.shape[0]:
@@ -213,6 +215,7 @@ def _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters
         return
     cond = check_termination(term, engine, k)
     control(ctrl, k, engine, muscles, state)
+    meter(muscles.meter, muscles, state, k)
     if (cond >= 0 or k % rec.every == 0) and counters[C_ROW] < rec.step.shape[0]:
         record_row(rec, paths, engine, state, counters[C_ROW], k)
         counters[C_ROW] += 1

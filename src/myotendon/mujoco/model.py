@@ -305,6 +305,8 @@ class MusculoskeletalModel:
         termination: Any = None,
         termination_names: tuple[str, ...] | None = None,
         resume: SimulationResult | RunState | None = None,
+        energy: Any = None,
+        energy_params: Any = None,
     ) -> SimulationResult:
         """Simulate the muscles and the skeleton together for ``duration`` seconds.
 
@@ -355,6 +357,13 @@ class MusculoskeletalModel:
             run of 2 s equals 1 s continued by 1 s, bitwise. ``excitation`` is then the source
             from the snapshot's time on (a callable is asked at absolute times, a table's row 0
             is the snapshot's time).
+        energy : str or energy model kind, optional
+            Meter metabolic energy during the run with this model of :mod:`myotendon.energy`
+            (``"wang2012"``, ``"bhargava2004"``, ``"umberger2010"``); the result's ``energy``
+            then holds it (an :class:`~myotendon.energy.EnergyResult`: per term and muscle,
+            total with the basal rate of the model's mass, average power, cost of transport).
+        energy_params : MetabolicParams, optional
+            Per-muscle metabolic parameters for ``energy``.
 
         Returns
         -------
@@ -370,7 +379,7 @@ class MusculoskeletalModel:
         every = count("every", every)
         sim = self.simulator(dt, method=method, formulation=formulation, forces=forces,
                              termination=termination, termination_names=termination_names,
-                             loop=loop)
+                             loop=loop, energy=energy, energy_params=energy_params)
         n_steps = n_steps_for(duration, sim.dt)
         if resume is None:
             sim.reset(excitation, qpos0=qpos0, qvel0=qvel0, key=key, a0=a0)
@@ -390,13 +399,14 @@ class MusculoskeletalModel:
     def simulator(self, dt: float | None = None, *, method: str = "implicit",
                   formulation: str = "gh2010", forces: Any = None, termination: Any = None,
                   termination_names: tuple[str, ...] | None = None,
-                  loop: str = "compiled") -> Simulator:
+                  loop: str = "compiled", energy: Any = None,
+                  energy_params: Any = None) -> Simulator:
         """A :class:`~myotendon.mujoco.simulator.Simulator` of this model, for step-by-step use
         (``reset()``, ``step(n)``, ``excitation``, ``snapshot()``); arguments as
         :meth:`simulate`'s."""
         return Simulator(self, dt, method=method, formulation=formulation, forces=forces,
                          termination=termination, termination_names=termination_names,
-                         loop=loop)
+                         loop=loop, energy=energy, energy_params=energy_params)
 
     def paths_kind(self) -> TendonPaths:
         """The paths stage of this model: every muscle on its MuJoCo tendon."""
@@ -434,7 +444,8 @@ class MusculoskeletalModel:
             moment_arms=rec.arm if moment_arms else None, tendon_length=rec.ten,
             meta=meta, qpos_index=self._qpos_index(), qvel_index=self._qvel_index(),
             success=status["success"], status=status["status"], message=status["message"],
-            t_end=status["t_end"], counters=status["counters"], final_state=sim.snapshot())
+            t_end=status["t_end"], counters=status["counters"], final_state=sim.snapshot(),
+            energy=sim.energy_result())
         if not result.success:
             warnings.warn(result.message, SimulationFailedWarning, stacklevel=3)
         return result

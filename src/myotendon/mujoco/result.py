@@ -77,6 +77,10 @@ class SimulationResult:
         ``steps`` taken and ``clamped_excitations`` (controller outputs outside [0, 1]).
     final_state : RunState
         The whole state at the end, to continue from (``simulate(..., resume=result)``).
+    energy : EnergyResult or None
+        Metabolic energy metered in the loop (``simulate(..., energy="bhargava2004")``): per
+        term and muscle since the run's start, ``total_energy`` with the basal rate,
+        ``average_power``, ``cost_of_transport(distance)``; ``None`` when not asked for.
     """
 
     t: NDArray[np.float64]
@@ -96,6 +100,7 @@ class SimulationResult:
     t_end: float = 0.0
     counters: dict[str, int] = field(default_factory=dict)
     final_state: Any = None
+    energy: Any = None
 
     def raise_for_status(self) -> "SimulationResult":
         """Raise :class:`~myotendon.errors.SimulationError` with :attr:`message` if the run

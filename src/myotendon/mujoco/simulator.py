@@ -32,6 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel
 from myotendon.checks import column, count, positive
+from myotendon.energy.params import MetabolicParams, check_matches
+from myotendon.energy.rates import N_ROWS, TERMS, basal_rate, check_model, model_name
+from myotendon.energy.rates import model as energy_model
+from myotendon.energy.result import EnergyResult
 from myotendon.errors import ParameterError, bad
 from myotendon.integrate import SPECS
 from myotendon.mtu import equilibrium, formulation_code, tension
@@ -54,10 +58,12 @@ from myotendon.mujoco.stages import (
     STATUS_NAMES,
     TERMINATED,
     WARNED,
+    EnergyMeter,
     Engine,
     MuscleModel,
     MuscleState,
     NoForces,
+    NoMeter,
     NoTermination,
     Recorder,
     Schedule,
@@ -157,11 +163,19 @@ class Simulator:
         A name per termination condition, for the result's message.
     loop : str
         ``"compiled"`` (default) or ``"python"`` (the reference; bitwise the same).
+    energy : str or energy model kind, optional
+        Accumulate metabolic energy in the loop with this model of :mod:`myotendon.energy`
+        (``"wang2012"``, ``"bhargava2004"``, ``"umberger2010"`` or a kind with options);
+        :meth:`energy_result` reads it. Default none (the stage then costs nothing).
+    energy_params : MetabolicParams, optional
+        Per-muscle metabolic parameters; default
+        :meth:`MetabolicParams.for_muscles <myotendon.energy.MetabolicParams.for_muscles>`.
     """
 
     def __init__(self, model, dt: float | None = None, *, method: str = "implicit",
                  formulation: str = "gh2010", forces: Any = None, termination: Any = None,
-                 termination_names: tuple[str, ...] | None = None, loop: str = "compiled"):
+                 termination_names: tuple[str, ...] | None = None, loop: str = "compiled",
+                 energy: Any = None, energy_params: MetabolicParams | None = None):
         if method not in SPECS:
             raise bad("method", f"one of {sorted(SPECS)}", method)
         if loop not in LOOPS:
@@ -182,7 +196,10 @@ class Simulator:
         self.paths = model.paths_kind()
         p = model.muscles.packed
         self.spec = SPECS[method]
-        self.muscle_model = MuscleModel(p, form, self.spec.kind(p, self.dt))
+        self.energy_model, self.energy_params = self._energy(energy, energy_params)
+        meter = (NoMeter() if self.energy_model is None
+                 else EnergyMeter(self.energy_model, self.energy_params.packed, self.dt))
+        self.muscle_model = MuscleModel(p, form, self.spec.kind(p, self.dt), meter)
         self.forces = NoForces() if forces is None else forces
         self.termination = NoTermination() if termination is None else termination
         self.termination_names = tuple(termination_names or ())
@@ -292,9 +309,45 @@ class Simulator:
 
     def _new_state(self, a, l_ce, v_ce, l_used) -> MuscleState:
         n = self.n_muscles
+        rows = 0 if self.energy_model is None else N_ROWS
         return MuscleState(np.array(a, dtype=np.float64), np.array(l_ce, dtype=np.float64),
                            v_ce.copy(), self.spec.history(self.dt, l_ce, v_ce),
-                           np.array(l_used, dtype=np.float64), np.zeros(n), np.empty(n))
+                           np.array(l_used, dtype=np.float64), np.zeros(n), np.empty(n),
+                           np.zeros((rows, n)), np.zeros((rows, n)),
+                           np.full(1, -1, dtype=np.int64))
+
+    def _energy(self, energy: Any, params: MetabolicParams | None):
+        if energy is None:
+            if params is not None:
+                raise ParameterError("energy_params given without an energy model: pass energy="
+                                     "'wang2012', 'bhargava2004' or 'umberger2010' too")
+            return None, None
+        kind = energy_model(energy) if isinstance(energy, str) else check_model(energy)
+        mp = MetabolicParams.for_muscles(self.model.muscles) if params is None else params
+        check_matches(mp, self.model.muscles)
+        return kind, mp
+
+    @property
+    def body_mass(self) -> float:
+        """Mass of the model's bodies [kg] (MuJoCo's ``body_mass``, the world excluded): the
+        mass a metabolic model's basal rate scales with."""
+        return float(np.sum(self.m.body_mass[1:]))
+
+    def energy_result(self) -> EnergyResult | None:
+        """The metabolic energy spent since :meth:`reset` (carried through :meth:`restore`),
+        per term and per muscle, with the basal rate of :attr:`body_mass` over the metered
+        time; ``None`` without an energy model. Its ``rates`` are empty and its ``t`` is the
+        start and the last metered time: the rates are integrated as the run goes."""
+        if self.energy_model is None:
+            return None
+        self._need_state()
+        kind, state = self.energy_model, self.state
+        t_end = max(int(state.metered[0]), 0) * self.dt
+        energy = {name: state.energy[row].copy() for name, row in TERMS[type(kind)]}
+        energy["total"] = state.energy[N_ROWS - 1].copy()
+        return EnergyResult(model_name(kind), kind, self.model.names, np.array([0.0, t_end]), {},
+                            energy, basal_rate(kind, self.body_mass), self.body_mass, t_end,
+                            {"integrated": "in the loop, trapezoidal, every step"})
 
     def _context(self) -> ControlContext:
         mod = self.model
@@ -540,6 +593,12 @@ class Simulator:
         size = mujoco.mj_stateSize(self.m, _INTEGRATION)
         if snapshot.physics.shape != (size,) or snapshot.muscles.a.shape != (self.n_muscles,):
             raise ParameterError("the snapshot belongs to another model")
+        rows = 0 if self.energy_model is None else N_ROWS
+        if snapshot.muscles.energy.shape[0] != rows:
+            raise ParameterError(
+                "the snapshot was taken " + ("without" if rows else "with") + " an energy model"
+                + (f", this simulator meters {model_name(self.energy_model)}" if rows else
+                   ", this simulator has none: pass the same energy= to continue it"))
         mujoco.mj_resetData(self.m, self.d)
         mujoco.mj_setState(self.m, self.d, snapshot.physics, _INTEGRATION)
         self.state = copy_kind(snapshot.muscles)
