@@ -89,7 +89,7 @@ def test_table_round_trip(tmp_path):
     np.testing.assert_array_equal(back["force"], cols["force"])     # exactly
     assert meta == {"title": "demo", "units": {"muscle": "", "force": "N"}}
     assert path.read_text().splitlines()[0] == "muscle,force"
-    assert json.loads((tmp_path / "t.json").read_text()) == meta
+    assert json.loads((tmp_path / "t.json").read_text()) == {"written_by": "myotendon", **meta}
 
 
 AWKWARD = [0.1, 0.003, 1.0 / 3.0, -0.0, 5e-324, 1e300, -2.2250738585072014e-308, np.pi * 1e-17, 6000.0]
@@ -186,3 +186,44 @@ def test_atomic_path_file_mode_follows_umask(tmp_path):
     finally:
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "x.txt").stat().st_mode) == 0o644
+
+
+def test_a_users_json_beside_a_table_is_never_replaced(tmp_path):
+    # the sidecar of x.csv is x.json: a file of that name that we did not write is the user's
+    from myotendon.errors import ParameterError
+    from myotendon.files import write_csv
+
+    mine = tmp_path / "x.json"
+    mine.write_text('{"my": "notes"}\n')
+    with pytest.raises(ParameterError, match="x.json exists and was not written by myotendon"):
+        write_csv(tmp_path / "x.csv", ["time"], np.zeros((1, 1)), meta={"dt": 1})
+    assert mine.read_text() == '{"my": "notes"}\n' and not (tmp_path / "x.csv").exists()
+    (tmp_path / "y.json").write_text("not json at all")
+    with pytest.raises(ParameterError, match="y.json exists"):
+        write_csv(tmp_path / "y.csv", ["time"], np.zeros((1, 1)), meta={})
+    # ours is replaced, and read back without the mark
+    write_csv(tmp_path / "z.csv", ["time"], np.zeros((1, 1)), meta={"dt": 1})
+    write_csv(tmp_path / "z.csv", ["time"], np.zeros((1, 1)), meta={"dt": 2})
+    from myotendon.files import read_sidecar
+    assert read_sidecar(tmp_path / "z.csv") == {"dt": 2}
+
+
+def test_a_killed_writers_temp_files_are_deleted_by_the_next_write_not_a_live_ones(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from myotendon import files
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    pid = int(dead.stdout)
+    stale = tmp_path / f".x.csv.{pid}.k2j3h4.tmp.csv"
+    live = tmp_path / f".y.png.{os.getppid()}.a1b2c3.tmp.png"
+    other = tmp_path / ".hidden_but_not_ours.csv"
+    for p in (stale, live, other):
+        p.write_text("half")
+    assert files.TEMP_PATTERN.match(stale.name) and not files.TEMP_PATTERN.match(other.name)
+    files._CLEANED.discard(tmp_path.resolve())
+    files.atomic_write(tmp_path / "z.txt", "done")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other.name, "z.txt"])

@@ -90,11 +90,20 @@ def test_bad_errors_are_parameter_errors_and_value_errors():
 
 
 @pytest.mark.parametrize("field", ["f_max", "w", "tau"])
-@pytest.mark.parametrize("value", ["abc", None, [1.0]])
+@pytest.mark.parametrize("value", ["abc", None, [1.0], "4000", b"4000", True])
 def test_non_numbers_are_rejected_with_the_field(field, value):
     # None is a "use the default" marker only for eps_pe, eps_be and tau_deact
     with pytest.raises(ValueError, match=rf"muscle 'X': {field} must be a number, got {re.escape(repr(value))}"):
         MuscleParams("X", **{**BASE, field: value})
+
+
+def test_muscle_names_match_ignoring_case_only_when_unambiguous():
+    from myotendon.params import match_muscle_name
+
+    assert match_muscle_name("sol", ["SOL", "TA"]) == "SOL"
+    assert match_muscle_name("SOL", ["SOL", "sol"]) == "SOL"          # exact first
+    assert match_muscle_name("Sol", ["SOL", "sol"]) is None           # two ignoring case
+    assert match_muscle_name("SOLL", ["SOL"]) is None
 
 
 @pytest.mark.parametrize("name", ["", None, 3])

@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
@@ -36,15 +37,67 @@ from numpy.typing import NDArray
 from myotendon.checks import NAME_RULE, name_problem
 from myotendon.errors import ParameterError
 
-__all__ = ["atomic_path", "atomic_write", "read_lines", "read_sidecar", "read_table_csv",
+__all__ = ["TEMP_PATTERN", "atomic_path", "atomic_write", "clean_stale_temps", "read_lines", "read_sidecar", "read_table_csv",
            "sidecar_path", "write_csv", "write_sto", "write_table_csv"]
+
+
+TEMP_PATTERN = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[A-Za-z0-9_]+\.tmp(?:\.[^.]*)?$")
+"""The name of a temporary file of :func:`atomic_path`: ``.<name>.<pid>.<random>.tmp<suffix>``
+(hidden; the writer's process id, so that a later writer can tell a dead writer's leftover
+from a live one's file in progress; the target's suffix last, for writers that pick the format
+from it)."""
+
+_CLEANED: set[Path] = set()
+
+
+def clean_stale_temps(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files (:data:`TEMP_PATTERN`) that writers which no longer run left
+    in ``folder`` (a process killed while writing); a live process's are kept. Returns the paths
+    deleted. :func:`atomic_path` calls it once per folder and process.
+
+    >>> import os, tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> dead = os.path.join(folder, ".x.csv.999999999.abc.tmp.csv")
+    >>> open(dead, "w").close()
+    >>> [p.name for p in clean_stale_temps(folder)], os.listdir(folder)
+    (['.x.csv.999999999.abc.tmp.csv'], [])
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        m = TEMP_PATTERN.match(entry.name)
+        if m is None or _alive(int(m["pid"])):
+            continue
+        try:
+            os.unlink(entry.path)
+            removed.append(Path(entry.path))
+        except OSError:
+            pass
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return pid < 2**22  # someone else's process, or no such pid number at all
+    return True
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success rename it to ``path``, else delete it.
 
-    For writers that want a file name (``savefig``, image writers) rather than text:
+    For writers that want a file name (``savefig``, image writers) rather than text. The
+    temporary name follows :data:`TEMP_PATTERN`; the first write into a folder deletes what
+    killed writers left there (:func:`clean_stale_temps`).
 
     >>> import os, tempfile
     >>> target = os.path.join(tempfile.mkdtemp(), "x.bin")
@@ -54,8 +107,13 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     (b'ok', ['x.bin'])
     """
     p = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.stem}.",
-                               suffix=p.suffix)
+    folder = p.parent if str(p.parent) else Path(".")
+    key = folder.resolve()
+    if key not in _CLEANED:
+        clean_stale_temps(folder)
+        _CLEANED.add(key)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{p.name}.{os.getpid()}.",
+                               suffix=f".tmp{p.suffix}")
     os.close(fd)
     try:
         yield Path(tmp)
@@ -109,13 +167,32 @@ def read_sidecar(path: str | os.PathLike[str]) -> dict[str, Any] | None:
         raise ParameterError(f"{s}: line {e.lineno}: metadata is not valid JSON: {e.msg}") from None
     if not isinstance(meta, dict):
         raise ParameterError(f"{s}: line 1: metadata must be a JSON object, got {type(meta).__name__}")
+    meta.pop(SIDECAR_MARK, None)
     return meta
 
 
+SIDECAR_MARK = "written_by"
+"""The key that marks a sidecar as the package's: ``"written_by": "myotendon"``."""
+
+
 def _write_sidecar(path: str | os.PathLike[str], meta: Mapping[str, Any]) -> Path:
+    """Write the sidecar of ``path``; a JSON file of that name that is not one of ours (no
+    :data:`SIDECAR_MARK`) is the user's and is never replaced: ParameterError naming it."""
     s = sidecar_path(path)
-    atomic_write(s, json.dumps(dict(meta), indent=2, default=str) + "\n")
+    if s.exists() and not _is_ours(s):
+        raise ParameterError(f"{s} exists and was not written by myotendon; it would be replaced "
+                             f"by the metadata of {Path(path).name}: move it, or write the table "
+                             "under another name")
+    atomic_write(s, json.dumps({SIDECAR_MARK: "myotendon", **dict(meta)}, indent=2, default=str) + "\n")
     return s
+
+
+def _is_ours(sidecar: Path) -> bool:
+    try:
+        meta = json.loads(sidecar.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(meta, dict) and meta.get(SIDECAR_MARK) == "myotendon"
 
 
 def _check_labels(path: str | os.PathLike[str], labels: Sequence[str]) -> None:

@@ -87,7 +87,8 @@ class MuscleParams:
             if value is None and f.name in _DERIVED:
                 continue
             try:
-                if isinstance(value, bool):
+                # float("4000") would pass: text is not a number, whatever it spells
+                if isinstance(value, (bool, str, bytes, np.str_, np.bytes_)):
                     raise TypeError
                 value = float(value)
             except (TypeError, ValueError):
@@ -287,6 +288,20 @@ def unknown_muscle_message(name: object, known: Sequence[str]) -> str:
     if near:
         text += f" (did you mean {folded[near[0]]!r}?)"
     return text
+
+
+def match_muscle_name(name: str, known: Sequence[str]) -> str | None:
+    """The muscle of ``known`` that ``name`` names: the exact match, else the one match that
+    ignores case; ``None`` when there is none or more than one (``BIClong`` and ``biclong``
+    both known: ``BICLONG`` names neither).
+
+    >>> match_muscle_name("vas", ["SOL", "VAS"]), match_muscle_name("VSA", ["VAS"])
+    ('VAS', None)
+    """
+    if name in known:
+        return name
+    folded = [k for k in known if k.casefold() == name.casefold()]
+    return folded[0] if len(folded) == 1 else None
 
 
 def as_muscle_set(muscles: MusclesLike) -> MuscleSet:
