@@ -314,9 +314,12 @@ def test_every_keeps_every_kth_step_with_the_full_runs_values(trio, method, ever
     u = np.where(np.arange(n_steps + 1) >= 5, 1.0, 0.01)[:, None] * np.ones(3)
     full = simulate(trio, n_steps * dt, dt, 0.3, u, method=method)
     part = simulate(trio, n_steps * dt, dt, 0.3, u, method=method, every=every)
-    np.testing.assert_array_equal(part.t, full.t[::every])
+    # every k-th step, and the last one always (40 is not a multiple of 3, 7)
+    rows = sorted(set(range(0, n_steps + 1, every)) | {n_steps})
+    np.testing.assert_array_equal(part.t, full.t[rows])
+    assert part.t[-1] == full.t[-1]
     for field in FIELDS:
-        np.testing.assert_array_equal(part.data[field], full.data[field][::every], err_msg=field)
+        np.testing.assert_array_equal(part.data[field], full.data[field][rows], err_msg=field)
     assert part.meta["every"] == every
 
 
@@ -329,7 +332,7 @@ def test_every_across_compiled_chunks_keeps_the_full_runs_values(gh2010):
     dt, n_steps = 1e-3, 1000
     full = simulate(ms, n_steps * dt, dt, l_mtu, u, record=["f_se"])
     part = simulate(ms, n_steps * dt, dt, l_mtu, u, record=["f_se"], every=7)
-    np.testing.assert_array_equal(part.f_se, full.f_se[::7])
+    np.testing.assert_array_equal(part.f_se, full.f_se[sorted(set(range(0, n_steps + 1, 7)) | {n_steps})])
     small = simulate(gh2010, n_steps * dt, dt, l_mtu[:7], lambda t: u(t)[:7], record=["f_se"])
     np.testing.assert_array_equal(full.f_se[:, 7:14], small.f_se)
 
@@ -499,7 +502,7 @@ def test_memory_estimate_follows_record_and_every(vas, monkeypatch):
     monkeypatch.setattr(sim_module, "MEMORY_MAX", 4000)
     with pytest.raises(ParameterError, match=r"\(every >= 3\)"):
         simulate(vas, 0.1, 1e-3, 0.31, 1.0)
-    assert len(simulate(vas, 0.1, 1e-3, 0.31, 1.0, every=3).t) == 34
+    assert len(simulate(vas, 0.1, 1e-3, 0.31, 1.0, every=3).t) == 35      # 0, 3, ..., 99 and 100
     assert simulate(vas, 0.1, 1e-3, 0.31, 1.0, record=["f_se"], every=2).fields == ("f_se",)
 
 

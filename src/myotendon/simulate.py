@@ -160,8 +160,29 @@ def check_excitation(name: str, arr: NDArray[np.float64]) -> NDArray[np.float64]
 
 
 def n_steps_for(duration: float, dt: float) -> int:
-    """Number of steps: ``ceil(duration / dt)`` (within 1e-9 relative; the run ends at ``n dt``)."""
+    """Number of steps of a run: ``ceil(duration / dt)``, at least 1.
+
+    The one rule for a duration that is not a whole number of steps, in every simulation of the
+    package (:func:`simulate`, the coupled MuJoCo runs, the command line): the run takes whole
+    steps of ``dt`` and ends at ``n dt``, the first step time at or after ``duration`` (a
+    duration within 1e-9 relative of a whole number of steps counts as that number). So
+    ``duration = 0.0155`` at ``dt = 0.01`` runs 2 steps, to 0.02 s; the result's
+    ``meta["duration"]`` is ``n dt``.
+
+    >>> n_steps_for(0.0155, 0.01), n_steps_for(0.3, 0.1), n_steps_for(1e-6, 0.01)
+    (2, 3, 1)
+    """
     return max(1, math.ceil(duration / dt * (1.0 - 1e-9)))
+
+
+def recorded_steps(n_steps: int, every: int) -> NDArray[np.int64]:
+    """The steps a run records with ``every``: 0, every, 2 every, ... and always the last.
+
+    >>> recorded_steps(10, 4).tolist(), recorded_steps(8, 4).tolist()
+    ([0, 4, 8, 10], [0, 4, 8])
+    """
+    steps = np.arange(0, n_steps + 1, every)
+    return steps if steps[-1] == n_steps else np.append(steps, n_steps)
 
 
 # --- memory: estimated before anything is allocated ------------------------------------------
@@ -175,7 +196,7 @@ arrays, plus whatever a caller adds (the command line's interpolated CSV inputs)
 def check_memory(n_steps: int, n_muscles: int, n_fields: int, every: int, *, extra: int = 0,
                  extra_what: str = "", every_name: str = "every",
                  record_name: str | None = "record") -> int:
-    """Bytes a run records (``n_steps // every + 1`` rows of ``n_fields`` float64 per muscle,
+    """Bytes a run records (``n_steps // every + 1`` rows, plus the last step, of ``n_fields`` float64 per muscle,
     plus the step index and time of each row) plus ``extra``; returns them, or raises
     :class:`~myotendon.errors.ParameterError` above :data:`MEMORY_MAX` with the size and the
     options that shrink it (``every_name``, ``record_name``: how the caller spells them).
@@ -187,7 +208,7 @@ def check_memory(n_steps: int, n_muscles: int, n_fields: int, every: int, *, ext
         ...
     myotendon.errors.ParameterError: the run would need 8.2 GiB of memory (100000001 recorded steps x 1 muscle(s) x 9 field(s) x 8 bytes, plus times), more than MEMORY_MAX = 2 GiB: record every k-th step only (every >= 5), fewer fields (record=[...], 9 now), or take fewer steps (a larger dt or a shorter duration)
     """
-    n_rec = n_steps // every + 1
+    n_rec = n_steps // every + 1 + (n_steps % every != 0)  # and the last step always
     per_row = 8 * (n_muscles * n_fields + 2)
     total = n_rec * per_row + extra
     if total <= MEMORY_MAX:
@@ -239,7 +260,8 @@ def simulate(
     ``"rk4"``, ``"bdf2"``, ``"reference"`` (docs/model.md §4); ``formulation`` ``"gh2010"`` or ``"geyer2003"``.
 
     ``record`` limits the stored fields (default: all of :data:`~myotendon.trajectory.FIELDS`);
-    ``every`` stores every k-th step only (the first step always). ``progress`` shows a bar.
+    ``every`` stores every k-th step only, and always the first and the last
+    (:func:`recorded_steps`). ``progress`` shows a bar.
     The records are allocated up front; a run whose records would take more than
     :data:`MEMORY_MAX` (2 GiB) raises :class:`~myotendon.errors.ParameterError` before it starts,
     naming the size and how ``record`` and ``every`` shrink it.
@@ -270,7 +292,7 @@ def simulate(
     v_ce = np.zeros(n) if implicit_start else velocities(ms.packed, form, l_start, l_ce, a)
 
     check_memory(n_steps, n, len(fields), every)  # before allocating: a typo in dt asks for TiB
-    rec_steps = np.arange(0, n_steps + 1, every)
+    rec_steps = recorded_steps(n_steps, every)
     n_rec = len(rec_steps)
     out = {f: np.empty((n_rec, n)) for f in fields}
     state = {"a": a[None, :], "l_ce": l_ce[None, :], "v_ce": v_ce[None, :]}
@@ -318,6 +340,10 @@ def simulate(
             bar.update(m)
     if bar is not None:
         bar.close()
+    if row < n_rec:  # the final step, when n_steps is not a multiple of every
+        ks = rec_steps[row:]
+        _store(ms, form, out, row, {"a": a[None, :], "l_ce": l_ce[None, :], "v_ce": v_ce[None, :]},
+               _rows_at(l_sig, ks), _rows_at(u_sig, ks))
     return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta))
 
 
