@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml Makefile
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/myotendon demo --out results
+	$(BIN)/myotendon demo --out results --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from myotendon import report
+from myotendon.viz import report
 from myotendon.cli import main
 from myotendon.io import read_table_csv
 from myotendon.trajectory import Trajectory
@@ -116,7 +116,7 @@ def test_simulate_values(tmp_path):
     # a plain CSV (header first), its metadata beside it
     assert (tmp_path / "simulate.csv").read_text().startswith("time,u:VAS,u:SOL,")
     assert json.loads((tmp_path / "simulate.json").read_text())["units"]["f_se"] == "N"
-    assert "wrote 5 file(s)" in r.stdout
+    assert f"wrote 5 file(s) to {tmp_path}" in r.stdout
 
 
 def test_simulate_csv_inputs(tmp_path):
@@ -160,10 +160,12 @@ def test_demo(tmp_path):
 def _fake_arm(out_dir, progress=False):
     from matplotlib.figure import Figure
 
+    out_dir.mkdir(parents=True, exist_ok=True)
     fig = Figure()
     fig.add_subplot().plot([0, 1])
     fig.savefig(out_dir / "arm.png")
-    return [("arm.png", "A fake arm.")]
+    (out_dir / "arm.csv").write_text("time\n0.0\n")
+    return [("arm.png", "A fake arm.", ["arm.csv"])]
 
 
 def test_demo_includes_arm_figures(tmp_path, monkeypatch, gh2010):
@@ -172,7 +174,7 @@ def test_demo_includes_arm_figures(tmp_path, monkeypatch, gh2010):
                             experiments=["twitch"])
     assert out["failures"] == []
     html = (tmp_path / "index.html").read_text()
-    assert "src='arm/arm.png'" in html and "A fake arm." in html
+    assert "src='arm/arm.png'" in html and "A fake arm." in html and "href='arm/arm.csv'" in html
     assert out["n_figures"] == 1 + 1 + 1 + 1
 
 
@@ -186,12 +188,14 @@ def test_demo_arm_failure_is_reported(tmp_path, monkeypatch, gh2010):
     assert "The arm model failed: no tendon sites" in (tmp_path / "index.html").read_text()
 
 
-def test_run_command_is_optional(monkeypatch):
-    from myotendon.cli import _Group
+def test_a_command_whose_module_cannot_be_imported_is_left_out_and_says_why(monkeypatch):
+    from myotendon.cli.main import _Group
 
-    monkeypatch.setattr(_Group, "lazy", {"run": ("myotendon._no_such_module", "run")})
-    assert "run" not in run("--help").stdout
-    assert run("run").exit_code == 2
+    monkeypatch.setitem(_Group.lazy, "run", ("myotendon._no_such_module", "run"))
+    listed = run("--help").stdout.split("Commands:")[1].split()
+    assert "run" not in listed and "simulate" in listed
+    r = run("run")
+    assert r.exit_code == 2 and "the 'run' command is not available: No module named" in r.stderr
 
     @click.command()
     def fake():
@@ -201,8 +205,8 @@ def test_run_command_is_optional(monkeypatch):
     module = types.ModuleType("myotendon._fake_run")
     module.run = fake
     monkeypatch.setitem(sys.modules, "myotendon._fake_run", module)
-    monkeypatch.setattr(_Group, "lazy", {"run": ("myotendon._fake_run", "run")})
-    assert "A fake run command" in run("--help").stdout
+    monkeypatch.setitem(_Group.lazy, "run", ("myotendon._fake_run", "run"))
+    assert "A fake run command" in run("--help").stdout.split("Commands:")[1]
     assert run("run").stdout == "ran\n"
 
 
@@ -238,7 +242,7 @@ def test_version_and_verbose(tmp_path):
     (["experiment", "walk"], "'walk' is not one of"),
     (["simulate", "--dt", "0"], "Invalid value for '--dt': 0.0 is not in the range 0.0<x<=0.01"),
     (["simulate", "--duration", "-1"], "Invalid value for '--duration'"),
-    (["simulate", "--excitation", "1.5"], "Invalid value for '--excitation': excitation must be in [0, 1] , got 1.5"),
+    (["simulate", "--excitation", "1.5"], "Invalid value for '--excitation': excitation must be in [0, 1], got 1.5"),
     (["simulate", "--l-mtu", "0.3,0.3"], "expected one value or 1 (one per muscle: VAS), got 2"),
     (["simulate", "--l-mtu", "abc"], "'abc' is not a number or a .csv file"),
     (["simulate", "--method", "heun"], "'heun' is not one of"),
@@ -308,7 +312,7 @@ def test_absurd_values_warn_in_one_line_on_stderr(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("warning: tendon force above 9 F_max")
     assert "muscle 'VAS' 163 F_max at t=0 s (l_mtu = 1 m" in lines[0] and "warning" not in r.stdout
     assert run("-q", "simulate", "--muscles", "VAS", "--l-mtu", "1.0", "--duration", "0.05",
-               "--out", tmp_path).stderr == ""
+               "--out", tmp_path, "--overwrite").stderr == ""
     cm = tmp_path / "cm.toml"
     cm.write_text('[[muscle]]\nname = "BIC"\nf_max = 600.0\nl_opt = 12\nl_slack = 0.2\nv_max = 10.0\n')
     r = run("presets", "--muscles", cm, "--out", tmp_path / "p")

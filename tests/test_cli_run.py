@@ -1,5 +1,5 @@
-"""Tests of ``myotendon run`` (the click command), the figures, the animation and the demo's
-excitation pattern."""
+"""Tests of ``myotendon run`` (the click command), the figures of a coupled run, the animation
+and the demo's excitation pattern."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from click.testing import CliRunner
 from PIL import Image
 
 import myotendon.mujoco as mm
-from myotendon.mujoco.animate import animate
-from myotendon.mujoco.cli import run
-from myotendon.mujoco.demo import flex_extend_excitation
-from myotendon.mujoco.plots import save_figures
+from myotendon.cli.run import run
+from myotendon.viz.animate import animate
+from myotendon.viz.arm_demo import flex_extend_excitation
+from myotendon.viz.coupled import save_figures
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def test_run_writes_results_figures_and_summary(mass_files, tmp_path):
     res = CliRunner().invoke(run, [mass_files[0], "--muscles", mass_files[1], "--excitation",
                                    "0.3", "--duration", "0.2", "--out", str(out)])
     assert res.exit_code == 0, res.output
-    assert "lifter" in res.output and "wrote 14 files" in res.output
+    assert "lifter" in res.output and f"wrote 14 file(s) to {out}" in res.output
     names = {p.name for p in out.iterdir()}
     assert {"joints.csv", "muscles.csv", "moment_arms.csv", "joints.sto", "muscles.sto",
             "joint_angles.png", "muscle_forces.png", "fibre_lengths.png", "moment_arms.png",
@@ -78,7 +78,7 @@ def test_run_and_simulate_read_excitation_files_by_one_rule(mass_files, tmp_path
     too_short = f"{csv}: the time column covers 0..0.1 s but the simulation needs 0..0.2 s"
     res = CliRunner().invoke(run, [mass_files[0], "--muscles", mass_files[1], *common,
                                    "--duration", "0.2", "--out", str(tmp_path / "run2")])
-    assert res.exit_code == 1 and too_short in res.output, res.output
+    assert res.exit_code == 2 and too_short in res.output, res.output      # one policy
     res = CliRunner().invoke(main, ["simulate", "--muscles", "VAS", *common, "--duration", "0.2",
                                     "--out", str(tmp_path / "sim2")])
     assert res.exit_code == 2 and too_short in res.output, res.output
@@ -96,21 +96,23 @@ def test_run_usage_errors_exit_2(mass_files, tmp_path, args, code, message):
     assert res.exit_code == code and message in res.output, res.output
 
 
-def test_run_refuses_a_non_empty_out_dir_without_overwrite(mass_files, tmp_path):
+def test_run_replaces_its_own_files_only_with_overwrite_and_leaves_others(mass_files, tmp_path):
     (tmp_path / "keep.txt").write_text("x")
     args = [mass_files[0], "--muscles", mass_files[1], "--duration", "0.01", "--out",
             str(tmp_path)]
+    assert CliRunner().invoke(run, args).exit_code == 0          # keep.txt is not in the way
     res = CliRunner().invoke(run, args)
-    assert res.exit_code == 2 and "--overwrite" in res.output
+    assert res.exit_code == 2 and "already holds" in res.output and "--overwrite" in res.output
     assert CliRunner().invoke(run, args + ["--overwrite"]).exit_code == 0
+    assert (tmp_path / "keep.txt").read_text() == "x"
 
 
-def test_run_model_errors_exit_1_with_the_message(mass_files, tmp_path):
+def test_run_model_errors_are_usage_errors_with_the_message(mass_files, tmp_path):
     table = tmp_path / "t.toml"
     table.write_text('[[muscle]]\ntendon = "liftr"\npreset = "geyer_herr_2010:GAS"\n')
     res = CliRunner().invoke(run, [mass_files[0], "--muscles", str(table), "--out",
                                    str(tmp_path / "o")])
-    assert res.exit_code == 1
+    assert res.exit_code == 2
     assert "tendon 'liftr'" in res.output and "did you mean 'lifter'" in res.output
 
 
@@ -120,14 +122,14 @@ def test_run_refuses_a_joint_name_that_would_break_the_headers_before_simulating
     model = tmp_path / "m.xml"
     model.write_text(xml.replace('<joint name="', '<joint name="x,'), encoding="utf-8")
     res = CliRunner().invoke(run, [str(model), "--muscles", mass_files[1], "--out", str(tmp_path / "o")])
-    assert res.exit_code == 1, res.output
+    assert res.exit_code == 2, res.output
     assert "joint name in" in res.output and "(it contains a comma)" in res.output
     assert not (tmp_path / "o").exists()
 
 
 def test_run_help_shows_an_example():
     res = CliRunner().invoke(run, ["--help"])
-    assert res.exit_code == 0 and "Example:" in res.output and "--muscles" in res.output
+    assert res.exit_code == 0 and "Examples:" in res.output and "--muscles" in res.output
 
 
 def test_figures_and_animation_of_the_arm(tmp_path):
@@ -155,7 +157,7 @@ def test_flex_extend_excitation_flexes_then_extends_the_elbow():
 
 
 def test_demo_module_names_its_outputs_without_running():
-    from myotendon.mujoco import demo
+    from myotendon.viz import arm_demo as demo
 
     assert callable(demo.arm_demo) and demo.DEMO_KEY == "rest"
     assert Path(mm.builtin_paths("planar_arm")[0]).read_text().count('<key name="rest"') == 1
@@ -163,9 +165,39 @@ def test_demo_module_names_its_outputs_without_running():
 
 def test_a_diverging_run_exits_1_says_when_and_what_to_change_and_writes_nothing(mass_files,
                                                                                   tmp_path):
+    # dt is at most 0.01 s, as in 'simulate'; a 0.2 kg mass on GAS is stiff enough to diverge there
     out = tmp_path / "out"
-    res = CliRunner().invoke(run, [mass_files[0], "--muscles", mass_files[1], "--excitation",
-                                   "0.05", "--duration", "3", "--dt", "0.05", "--out", str(out)])
+    light = tmp_path / "light.xml"
+    light.write_text(Path(mass_files[0]).read_text().replace('mass="20"', 'mass="0.2"'))
+    res = CliRunner().invoke(run, [str(light), "--muscles", mass_files[1], "--excitation",
+                                   "0.5", "--duration", "1", "--dt", "0.01", "--out", str(out)])
     assert res.exit_code == 1, res.output
-    assert "diverged at t = 0.5 s" in res.output and "reduce dt (now 0.05 s)" in res.output
+    assert "diverged at t = 0.48 s" in res.output and "reduce dt (now 0.01 s)" in res.output
     assert "Traceback" not in res.output and not out.exists()
+
+
+def test_run_names_the_built_in_models_and_bounds_dt_like_simulate(tmp_path):
+    res = CliRunner().invoke(run, ["hanging_mass", "--duration", "0.0155", "--dt", "0.01", "--every", "1",
+                                   "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "the run takes 2 steps, to t = 0.02 s" in res.output
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["settings"]["model"] == "hanging_mass (built in)"
+    assert summary["settings"]["steps_note"].startswith("duration 0.0155 s is not a whole number")
+    assert summary["joints"]["lift"]["unit"] == "m" and summary["units"]["l_ce_norm_range"] == "l_opt"
+    assert summary["status"]["success"] is True
+    res = CliRunner().invoke(run, ["hanging_mass", "--dt", "0.05", "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "'--dt': 0.05 is not in the range 0.0<x<=0.01" in res.output
+    res = CliRunner().invoke(run, ["Planar_Arm", "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "did you mean the built-in model 'planar_arm'?" in res.output
+    res = CliRunner().invoke(run, ["arm.xml", "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "neither a built-in model" in res.output
+
+
+def test_an_explicit_method_at_low_excitation_warns_in_a_coupled_run(tmp_path):
+    from myotendon.cli import main
+
+    res = CliRunner().invoke(main, ["run", "hanging_mass", "--method", "euler", "--excitation", "0",
+                                    "--duration", "0.01", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "warning: method 'euler' with excitation 0.0 < 1e-06" in res.stderr

@@ -13,10 +13,10 @@ def test_readme_api_tour_runs(tmp_path, monkeypatch):
     text = README.read_text(encoding="utf-8")
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert blocks, "the README has no python block"
-    root = README.parent
+    # the tour works from any folder after 'pip install .': the shipped files through the package
+    code = "\n".join(blocks)
+    assert "src/" not in code
     monkeypatch.chdir(tmp_path)
-    # the tour names the shipped model files relative to the repository root
-    code = "\n".join(blocks).replace('"src/myotendon/', f'"{root}/src/myotendon/')
     namespace: dict = {}
     exec(compile(code, str(README), "exec"), namespace)
     assert os.path.exists("run.csv") and os.path.exists("run.sto") and os.path.exists("isotonic.png")

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 import myotendon
 from myotendon import experiments as ex
-from myotendon import plot
+from myotendon.viz import plot, style
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 UNIT = re.compile(r"\[[^\]]+\]")
@@ -87,8 +87,8 @@ def test_trajectory_figure_with_some_fields(two):
 
 
 def test_muscle_colors_are_fixed():
-    assert plot.muscle_color("VAS") == plot.MUSCLE_COLORS["VAS"]
-    assert plot.muscle_color("XYZ", 1) != plot.muscle_color("XYZ", 2)
+    assert style.muscle_color("VAS") == style.MUSCLE_COLORS["VAS"]
+    assert style.muscle_color("XYZ", 1) != style.muscle_color("XYZ", 2)
 
 
 def test_curves_of_a_muscle_with_a_short_tendon(tmp_path):

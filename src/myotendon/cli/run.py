@@ -1,29 +1,41 @@
-"""``myotendon run``: simulate an MJCF model with muscles and write its results.
+"""``myotendon run``: a MuJoCo model with muscles, simulated, and its results written.
 
-The command is a thin shell over :meth:`myotendon.mujoco.MusculoskeletalModel.simulate`; the
-package's CLI group registers it (``main.add_command(run, "run")``), so it belongs to the
-``cli`` layer (DESIGN "Layers") and reads its excitation file with the reader ``myotendon
-simulate`` uses, :func:`myotendon.io.read_signal_csv` (one rule for both commands). Heavy imports
-(MuJoCo, Numba, Matplotlib) happen inside the command, so ``--help`` stays fast.
+A thin shell over :meth:`myotendon.mujoco.MusculoskeletalModel.simulate`; the excitation file is
+read by the reader of ``myotendon simulate`` (one rule for both commands), and the results are
+written by :func:`myotendon.viz.report.write_run`, as the arm of ``myotendon demo`` is.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from pathlib import Path
 
 import click
 
-__all__ = ["run"]
+from myotendon.cli.options import check_out, out_options, seconds, steps_note, writing, written
+from myotendon.cli.policy import command
+from myotendon.cli.simulate import DT_MAX
+
+__all__ = ["FILES", "run"]
+
+FILES = ("joints.*", "muscles.*", "moment_arms.*", "joint_angles.png", "muscle_forces.png",
+         "fibre_lengths.png", "animation.gif", "summary.json")
+"""What the command writes into --out (globs)."""
+
+BUILTIN_NAMES = ("planar_arm", "hanging_mass")
+"""Models that ship with the package, named by MODEL without a file."""
 
 _EXAMPLE = """
 \b
-Example:
-  myotendon run arm.xml --muscles arm.toml --excitation 0.2 --duration 2 --out runs/arm
-  myotendon run arm.xml --muscles arm.toml --key rest --duration 1 --gif --out runs/rest
-  myotendon run arm.xml --muscles arm.toml --excitation u.csv --duration 3 --out runs/csv
+Examples:
+  myotendon run planar_arm --excitation 0.2 --duration 2 --gif --out results/planar_arm
+  myotendon run hanging_mass --excitation u.csv --duration 1 --out results/mass
+  myotendon run arm.xml --muscles arm.toml --key rest --duration 1 --out results/mine
+
+\b
+MODEL is a built-in model (planar_arm, hanging_mass; their muscle tables come with them)
+or an MJCF file, whose muscle table --muscles names.
 
 \b
 EXCITATION is a number in [0, 1] applied to every muscle, or a CSV file read as by
@@ -35,114 +47,140 @@ times; its time column must cover 0 .. duration (one row: held throughout).
 Writes into DIR: joints.csv, muscles.csv, moment_arms.csv (each with its metadata in a
 .json file of the same name), the same as OpenSim .sto files,
 joint_angles.png, muscle_forces.png, fibre_lengths.png, moment_arms.png and summary.json
-(the resolved settings and a digest of the run); --gif adds animation.gif.
+(the settings, the status and a digest of the run, with units); --gif adds animation.gif.
+A run that diverges writes nothing and exits with 1, saying when and what to change.
 """
 
 
-def _excitation_value(text: str) -> float | Path:
+def _model_files(model: str, table: str | None) -> tuple[Path, Path, str]:
+    """(MJCF file, muscle table, how to name the model) from MODEL and --muscles."""
+    from myotendon.mujoco.model import builtin_paths
+
+    if model in BUILTIN_NAMES and not Path(model).exists():
+        xml, builtin_table = builtin_paths(model)
+        return xml, Path(table) if table else builtin_table, f"{model} (built in)"
+    path = Path(model)
+    if not path.is_file():
+        near = [n for n in BUILTIN_NAMES if n.casefold() == model.casefold()]
+        hint = f" (did you mean the built-in model {near[0]!r}?)" if near else ""
+        raise click.BadParameter(f"{model!r} is neither a built-in model ({', '.join(BUILTIN_NAMES)}) "
+                                 f"nor an existing file{hint}", param_hint="'MODEL'")
+    if table is None:
+        raise click.BadParameter("an MJCF file needs its muscle table: --muscles TABLE.toml",
+                                 param_hint="'--muscles'")
+    return path, Path(table), str(path)
+
+
+def _excitation(text: str) -> float | str:
+    """A number in [0, 1], or the name of an existing .csv file."""
     try:
         value = float(text)
     except ValueError:
-        path = Path(text)
-        if path.suffix.lower() != ".csv":
+        if Path(text).suffix.lower() != ".csv":
             raise click.BadParameter(f"must be a number in [0, 1] or a .csv file, got {text!r}",
-                                     param_hint="--excitation") from None
-        if not path.is_file():
-            raise click.BadParameter(f"file {text!r} does not exist",
-                                     param_hint="--excitation") from None
-        return path
+                                     param_hint="'--excitation'") from None
+        if not Path(text).is_file():
+            raise click.BadParameter(f"file {text!r} does not exist", param_hint="'--excitation'") from None
+        return text
     if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-        raise click.BadParameter(f"must be in [0, 1], got {text}", param_hint="--excitation")
+        raise click.BadParameter(f"must be in [0, 1], got {text}", param_hint="'--excitation'")
     return value
 
 
-@click.command("run", epilog=_EXAMPLE)
-@click.argument("model", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-                metavar="MODEL.xml")
-@click.option("--muscles", "table", required=True, metavar="TABLE.toml",
-              type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Muscle table: which tendon each muscle pulls on, and its parameters.")
+@command("run", epilog=_EXAMPLE)
+@click.argument("model", metavar="MODEL")
+@click.option("--muscle", "--muscles", "table", metavar="TABLE.toml",
+              help="Muscle table: which tendon each muscle pulls on, and its parameters "
+                   "(default for a built-in model: its own).")
 @click.option("--excitation", default="0.05", show_default=True, metavar="VALUE|FILE.csv",
               help="Excitation of every muscle, or a CSV file of excitations over time.")
-@click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=1.0,
-              show_default=True, help="Simulated time [s].")
-@click.option("--dt", type=click.FloatRange(min=0.0, min_open=True), default=None,
-              help="Time step [s] (default: the model's timestep).")
-@click.option("--method", type=click.Choice(["implicit", "bdf2", "euler", "rk4"]),
-              default="implicit",
+@click.option("--duration", type=seconds(0.0, 3600.0), default=1.0, show_default=True,
+              help="Simulated time [s], in (0, 3600]; rounded up to whole steps of --dt.")
+@click.option("--dt", type=seconds(0.0, DT_MAX), default=None,
+              help=f"Time step [s], in (0, {DT_MAX:g}] (default: the model's timestep).")
+@click.option("--method", type=click.Choice(["implicit", "bdf2", "euler", "rk4"]), default="implicit",
               show_default=True, help="Muscle integrator (docs/model.md §4).")
 @click.option("--every", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Record every N-th step.")
+              help="Record every k-th step.")
 @click.option("--key", default=None, metavar="NAME",
               help="Start from this keyframe of the model (default: its qpos0, at rest).")
 @click.option("--gif/--no-gif", default=False, show_default=True,
               help="Also write animation.gif (planar models look best).")
-@click.option("--out", "out_dir", required=True, metavar="DIR",
-              type=click.Path(file_okay=False, path_type=Path), help="Output directory.")
-@click.option("--overwrite", is_flag=True, help="Write into DIR even if it is not empty.")
-def run(model: Path, table: Path, excitation: str, duration: float, dt: float | None,
-        method: str, every: int, key: str | None, gif: bool, out_dir: Path,
-        overwrite: bool) -> None:
-    """Simulate MODEL.xml with the muscles of TABLE.toml coupled to MuJoCo.
+@out_options
+def run(model: str, table: str | None, excitation: str, duration: float, dt: float | None, method: str,
+        every: int, key: str | None, gif: bool, out: Path, overwrite: bool) -> None:
+    """Simulate MODEL with its muscles coupled to MuJoCo.
 
     Every muscle starts in static equilibrium at the initial pose (the model's qpos0, or
     --key); the muscles and the skeleton are stepped together, the muscle tension applied
     along each tendon.
     """
-    exc = _excitation_value(excitation)
-    if out_dir.exists() and any(out_dir.iterdir()) and not overwrite:
-        raise click.BadParameter(f"{str(out_dir)!r} is not empty (pass --overwrite)",
-                                 param_hint="--out")
+    xml, table_path, model_name = _model_files(model, table)
+    if not table_path.is_file():
+        raise click.BadParameter(f"muscle table {str(table_path)!r} does not exist", param_hint="'--muscles'")
+    exc = _excitation(excitation)
+    check_out(out, FILES, overwrite)
 
     import numpy as np
 
-    from myotendon.errors import MyotendonError, SimulationFailedWarning
+    from myotendon.errors import SimulationFailedWarning
     from myotendon.io import read_signal_csv
     from myotendon.mujoco.model import load
-    from myotendon.mujoco.plots import save_figures
     from myotendon.mujoco.result import check_column_names
     from myotendon.simulate import n_steps_for
 
-    try:
-        mm = load(model, muscles=table)
-        check_column_names(mm.joint_names, mm.dof_names, mm.names, str(model))
-        step = float(mm.mj_model.opt.timestep) if dt is None else dt
-        n_steps = n_steps_for(duration, step)
-        u = exc if isinstance(exc, float) else read_signal_csv(
-            exc, mm.names, np.arange(n_steps + 1) * step, quantity="excitation", low=0.0,
-            high=1.0)
-        with warnings.catch_warnings():  # a failed run is reported below, as an error
-            warnings.simplefilter("ignore", SimulationFailedWarning)
-            result = mm.simulate(duration, u, dt=step, method=method, every=every, key=key,
-                                 progress=n_steps > 20000)
-    except MyotendonError as e:  # a bad file or parameter: exit 1
-        raise click.ClickException(str(e)) from None
+    mm = load(xml, muscles=table_path)
+    check_column_names(mm.joint_names, mm.dof_names, mm.names, str(xml))
+    step = float(mm.mj_model.opt.timestep) if dt is None else dt
+    if not 0.0 < step <= DT_MAX:
+        raise click.BadParameter(f"the model's timestep {step:g} s is outside (0, {DT_MAX:g}] s; pass --dt",
+                                 param_hint="'--dt'")
+    n_steps = n_steps_for(duration, step)
+    u = exc if isinstance(exc, float) else read_signal_csv(
+        exc, mm.names, np.arange(n_steps + 1) * step, quantity="excitation", low=0.0, high=1.0)
+    _warn_explicit_at_low_activation(method, u)
+    with warnings.catch_warnings():  # a failed run is reported below, as an error
+        warnings.simplefilter("ignore", SimulationFailedWarning)
+        result = mm.simulate(duration, u, dt=step, method=method, every=every, key=key,
+                             progress=n_steps > 20000)
     if not result.success:  # diverged: nothing is written, and the message says what to change
         raise click.ClickException(f"the run failed, no files written: {result.message}")
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    files = [p.name for p in result.to_csv(out_dir)] + [p.name for p in result.to_sto(out_dir)]
-    files += [name for name, _ in save_figures(result, out_dir)]
-    if gif:
-        from myotendon.mujoco.animate import animate
+    note = steps_note(duration, step, n_steps)
+    settings = {"model": model_name, "muscles": str(table_path), "excitation": excitation,
+                "duration_requested": duration, "dt": step, "method": method, "every": every,
+                "key": key, "steps_note": note}
+    from myotendon.viz.report import write_run
 
-        animate(mm, result, out_dir / "animation.gif")
-        files.append("animation.gif")
-    summary = result.summary()
-    summary["settings"] = {"model": str(model), "muscles": str(table),
-                           "excitation": excitation, "duration": duration, "dt": step,
-                           "method": method, "every": every, "key": key}
-    summary["files"] = files + ["summary.json"]
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n",
-                                          encoding="utf-8")
-    _print_table(result, summary)
-    click.echo(f"wrote {len(files) + 1} files to {out_dir}")
+    with writing(out):
+        paths = write_run(mm, result, out, settings=settings, gif=gif, progress=gif)
+    if note:
+        click.echo(note)
+    _print_summary(result)
+    written(paths, out)
 
 
-def _print_table(result, summary: dict) -> None:
+def _warn_explicit_at_low_activation(method: str, u) -> None:
+    """The warning of :func:`myotendon.simulate.simulate`, for a coupled run: an explicit method
+    meets a = 0's singular force-velocity relation where the excitation is below
+    :data:`~myotendon.simulate.EXPLICIT_A_MIN` (the muscles start at a = u(0))."""
+    import numpy as np
+
+    from myotendon.mtu import EXPLICIT_A_MIN
+
+    low = float(np.min(u))
+    if method in ("euler", "rk4") and low < EXPLICIT_A_MIN:
+        warnings.warn(f"method {method!r} with excitation {low!r} < {EXPLICIT_A_MIN:g}: the explicit "
+                      "force-velocity relation is singular at a = 0 and the fibre may overshoot; use "
+                      "--method implicit (exact at a = 0)", RuntimeWarning, stacklevel=2)
+
+
+def _print_summary(result) -> None:
     meta = result.meta
-    click.echo(f"{Path(meta['model']).name}: {meta['n_steps']} steps of {meta['dt']:g} s "
-               f"({meta['method']}, {meta['integrator']}), wall {meta['wall_time_s']:.2f} s")
+    summary = result.summary()
+    click.echo(f"{Path(meta['model']).name}: {meta['n_steps']} steps of {meta['dt']:g} s to t = "
+               f"{result.t_end:.6g} s ({meta['method']}, {meta['integrator']}), wall "
+               f"{meta['wall_time_s']:.2f} s")
     click.echo(f"{'joint':<14}{'min':>10}{'max':>10}{'final':>10}")
     for name, j in summary["joints"].items():
         slide = name in meta.get("slide_joints", ())
@@ -152,5 +190,4 @@ def _print_table(result, summary: dict) -> None:
     click.echo(f"{'muscle':<14}{'F_SE max [N]':>14}{'mean a':>9}{'l_ce/l_opt':>16}")
     for name, mus in summary["muscles"].items():
         lo, hi = mus.get("l_ce_norm_range", [float("nan"), float("nan")])
-        click.echo(f"{name:<14}{mus['f_se_max_N']:14.1f}{mus['a_mean']:9.3f}"
-                   f"{lo:8.2f}-{hi:<7.2f}")
+        click.echo(f"{name:<14}{mus['f_se_max_N']:14.1f}{mus['a_mean']:9.3f}{lo:8.2f}-{hi:<7.2f}")

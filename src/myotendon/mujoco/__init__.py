@@ -13,9 +13,9 @@ Modules: :mod:`~myotendon.mujoco.model` (loading, geometry at a pose, ``simulate
 :mod:`~myotendon.mujoco._capi` (MuJoCo's C step functions for Numba),
 :mod:`~myotendon.mujoco.table` (muscle tables), :mod:`~myotendon.mujoco.controllers`
 (the closed-loop interface; concrete controllers are in :mod:`myotendon.control`, the layer
-above), :mod:`~myotendon.mujoco.result`, :mod:`~myotendon.mujoco.plots`,
-:mod:`~myotendon.mujoco.animate`, :mod:`~myotendon.mujoco.cli` (``myotendon run``) and
-:mod:`~myotendon.mujoco.demo`.
+above) and :mod:`~myotendon.mujoco.result`. The figures and the animation of a run are in
+:mod:`myotendon.viz` (``viz.coupled``, ``viz.animate``), the ``myotendon run`` command in
+:mod:`myotendon.cli.run`: the rooms at the top, which look down on this one.
 
 Inside this package ``import mujoco`` is the MuJoCo package itself (absolute imports).
 

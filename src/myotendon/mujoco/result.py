@@ -2,7 +2,7 @@
 
 Data first (DESIGN principle 6): :class:`SimulationResult` holds arrays; files (CSV, OpenSim
 ``.sto``) and figures are functions of it (:meth:`SimulationResult.to_csv`,
-:meth:`SimulationResult.to_sto`, :func:`myotendon.mujoco.plots.save_figures`).
+:meth:`SimulationResult.to_sto`, :func:`myotendon.viz.coupled.save_figures`).
 """
 
 from __future__ import annotations

@@ -4,11 +4,12 @@ Bodies are drawn from their geoms (capsules as thick lines, spheres and cylinder
 circles, boxes as outlines), muscle paths as lines through MuJoCo's tendon path points (sites and
 wrapping tangent points, ``wrap_xpos``), coloured by activation on a scale from 0 to the run's
 peak activation (shown by the colour bar). The drawing plane is the one
-perpendicular to the model's hinge axes (the plane of motion), seen from the side.
+perpendicular to the model's hinge axes (the plane of motion), seen from the side. The GIF is
+written through a temporary name and a rename; ``progress=True`` shows a bar over the frames.
 
 >>> import tempfile, os
 >>> import myotendon.mujoco as mm
->>> from myotendon.mujoco.animate import animate
+>>> from myotendon.viz.animate import animate
 >>> model = mm.load_builtin("hanging_mass")
 >>> result = model.simulate(0.1, excitation=0.3)
 >>> path = os.path.join(tempfile.mkdtemp(), "mass.gif")
@@ -30,6 +31,8 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from myotendon.errors import bad
+from myotendon.files import atomic_path
+from myotendon.viz.style import style
 from myotendon.mujoco.model import MusculoskeletalModel
 from myotendon.mujoco.result import SimulationResult
 
@@ -137,11 +140,12 @@ def draw_pose(model: MusculoskeletalModel, qpos: NDArray, activation: NDArray, a
 
 def animate(model: MusculoskeletalModel, result: SimulationResult,
             path: str | os.PathLike[str], *, max_frames: int = 80, fps: float | None = None,
-            dpi: int = 80, title: str | None = None) -> int:
+            dpi: int = 80, title: str | None = None, progress: bool = False) -> int:
     """Write a GIF of the run: bodies as lines, muscle paths coloured by activation.
 
     ``max_frames`` evenly spaced frames (fewer if fewer steps were recorded); ``fps`` defaults
-    to real time (clipped to 5 to 30 frames per second). Returns the number of frames written.
+    to real time (clipped to 5 to 30 frames per second); ``progress`` shows a bar over the
+    frames on stderr. Returns the number of frames written.
     """
     if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
         raise bad("max_frames", "an integer >= 1", max_frames)
@@ -171,51 +175,63 @@ def animate(model: MusculoskeletalModel, result: SimulationResult,
     lo, hi = extent.min(axis=0), extent.max(axis=0)
     pad = 0.08 * max(hi - lo) + 0.02
 
-    fig = Figure(figsize=(5.2, 5.0))
-    FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.12, 0.1, 0.66, 0.8))
-    cax = fig.add_axes((0.82, 0.1, 0.035, 0.8))
-    cmap = colormaps[_CMAP]
-    a_rec = result.muscles.a
-    # colour scale up to the run's peak activation (rounded up to 0.05), so that low but
-    # different activations stay distinguishable; the colour bar gives the scale
-    a_top = float(np.clip(np.ceil(a_rec.max() * 20.0) / 20.0, 0.1, 1.0))
-    norm = Normalize(0.0, a_top)
-    fig.colorbar(ScalarMappable(norm, cmap=cmap), cax=cax, label="activation a [1]")
-    names = ("x", "y", "z")
-    h_name, v_name = names[int(np.argmax(np.abs(h)))], names[int(np.argmax(np.abs(v)))]
+    with style():  # the package's one figure style (fonts, line widths)
+        fig = Figure(figsize=(5.2, 5.0))
+        FigureCanvasAgg(fig)
+        ax = fig.add_axes((0.12, 0.1, 0.66, 0.8))
+        cax = fig.add_axes((0.82, 0.1, 0.035, 0.8))
+        cmap = colormaps[_CMAP]
+        a_rec = result.muscles.a
+        # colour scale up to the run's peak activation (rounded up to 0.05), so that low but
+        # different activations stay distinguishable; the colour bar gives the scale
+        a_top = float(np.clip(np.ceil(a_rec.max() * 20.0) / 20.0, 0.1, 1.0))
+        norm = Normalize(0.0, a_top)
+        fig.colorbar(ScalarMappable(norm, cmap=cmap), cax=cax, label="activation a [0-1]")
+        names = ("x", "y", "z")
+        h_name, v_name = names[int(np.argmax(np.abs(h)))], names[int(np.argmax(np.abs(v)))]
 
-    body_lines = LineCollection([], colors="0.55", capstyle="round", zorder=1)
-    ax.add_collection(body_lines)
-    muscle_lines = LineCollection([], linewidths=2.4, zorder=2)
-    ax.add_collection(muscle_lines)
-    circle_patches: list = []
-    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    ax.set_aspect("equal")
-    ax.set_xlabel(f"{h_name} [m]")
-    ax.set_ylabel(f"{v_name} [m]")
-    ax.set_title(title or Path(model.source).stem)
+        body_lines = LineCollection([], colors="0.55", capstyle="round", zorder=1)
+        ax.add_collection(body_lines)
+        muscle_lines = LineCollection([], linewidths=2.4, zorder=2)
+        ax.add_collection(muscle_lines)
+        circle_patches: list = []
+        label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"{h_name} [m]")
+        ax.set_ylabel(f"{v_name} [m]")
+        ax.set_title(title or Path(model.source).stem)
 
-    def update(i: int):
-        k = int(frames[i])
-        d.qpos[:] = result.qpos[k]
-        mujoco.mj_fwdPosition(m, d)
-        lines, widths, circles = _body_segments(m, d, h, v)
-        body_lines.set_segments(lines)
-        body_lines.set_linewidths([max(1.0, 150 * w) for w in widths])
-        for patch in circle_patches:
-            patch.remove()
-        circle_patches.clear()
-        for centre, radius in circles:
-            circle_patches.append(ax.add_patch(
-                Circle(centre, radius, facecolor="0.8", edgecolor="0.4", zorder=1)))
-        muscle_lines.set_segments(_muscle_paths(model, d, h, v))
-        muscle_lines.set_colors([cmap(norm(float(a))) for a in a_rec[k]])
-        label.set_text(f"t = {result.t[k]:.2f} s")
-        return [body_lines, muscle_lines, label, *circle_patches]
+        def update(i: int):
+            k = int(frames[i])
+            d.qpos[:] = result.qpos[k]
+            mujoco.mj_fwdPosition(m, d)
+            lines, widths, circles = _body_segments(m, d, h, v)
+            body_lines.set_segments(lines)
+            body_lines.set_linewidths([max(1.0, 150 * w) for w in widths])
+            for patch in circle_patches:
+                patch.remove()
+            circle_patches.clear()
+            for centre, radius in circles:
+                circle_patches.append(ax.add_patch(
+                    Circle(centre, radius, facecolor="0.8", edgecolor="0.4", zorder=1)))
+            muscle_lines.set_segments(_muscle_paths(model, d, h, v))
+            muscle_lines.set_colors([cmap(norm(float(a))) for a in a_rec[k]])
+            label.set_text(f"t = {result.t[k]:.2f} s")
+            return [body_lines, muscle_lines, label, *circle_patches]
 
-    anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
+        anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(frames), unit="frame", desc="animating", leave=False, mininterval=0.2)
+        try:
+            with atomic_path(path) as tmp:
+                anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=dpi,
+                          progress_callback=None if bar is None else (lambda i, n: bar.update(1)))
+        finally:
+            if bar is not None:
+                bar.close()
     return len(frames)

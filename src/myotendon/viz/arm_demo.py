@@ -1,8 +1,9 @@
 """The planar-arm demonstration: flex the elbow, then extend it; figures and an animation.
 
 :func:`flex_extend_excitation` is the excitation pattern, :func:`arm_demo` runs it on the
-shipped planar arm (``myotendon/data/planar_arm.xml``) and writes the figures of
-:mod:`myotendon.mujoco.plots` and a GIF (:mod:`myotendon.mujoco.animate`).
+shipped planar arm (``myotendon/data/planar_arm.xml``) and writes it as ``myotendon run``
+writes a run: data files, the figures of :mod:`myotendon.viz.coupled` and a GIF
+(:mod:`myotendon.viz.animate`).
 """
 
 from __future__ import annotations
@@ -65,52 +66,48 @@ def flex_extend_excitation(names: Sequence[str], *, baseline: float = 0.02,
     return excitation
 
 
-def arm_demo(out_dir: pathlib.Path, progress: bool = False) -> list[tuple[str, str]]:
-    """Run the planar arm with the flex-then-extend pattern; write figures and a GIF.
-
-    Writes ``arm_joint_angles.png``, ``arm_muscle_forces.png``, ``arm_fibre_lengths.png``,
-    ``arm_moment_arms.png`` and ``arm.gif`` into ``out_dir`` (created if needed). Returns
-    ``(file name relative to out_dir, one-sentence caption)`` for each.
+def arm_demo(out_dir: pathlib.Path, progress: bool = False) -> list[tuple[str, str, list[str]]]:
+    """Run the planar arm with the flex-then-extend pattern and write it as ``myotendon run``
+    writes a run (:func:`myotendon.viz.report.write_run`: CSV with JSON sidecars, ``.sto``,
+    the four figures, ``animation.gif`` and ``summary.json``) into ``out_dir`` (created if
+    needed). Returns ``(figure file relative to out_dir, one-sentence caption, data files)``
+    for each figure.
     """
-    from myotendon.mujoco.animate import animate
     from myotendon.mujoco.model import load_builtin
-    from myotendon.mujoco.plots import (
-        plot_fibre_lengths,
-        plot_joint_angles,
-        plot_moment_arms,
-        plot_muscle_forces,
-    )
+    from myotendon.viz.report import write_run
 
     out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     arm = load_builtin("planar_arm")
     pattern = flex_extend_excitation(arm.names)
     result = arm.simulate(DEMO_DURATION, pattern, key=DEMO_KEY, progress=progress)
+    result.raise_for_status()
     elbow = np.degrees(result.joint("elbow")["qpos"])
     peak = float(elbow.max())
     low = float(elbow[(result.t > 1.5) & (result.t < 2.7)].min())
-    figures = [
-        ("arm_joint_angles.png", plot_joint_angles,
-         (f"Planar arm, shoulder and elbow angles: the elbow flexes to {peak:.0f} deg while "
-          f"the flexors are excited (0.3-1.5 s), then the triceps extend it to {low:.0f} deg "
-          f"(1.5-2.7 s).")),
-        ("arm_muscle_forces.png", plot_muscle_forces,
-         ("Planar arm, excitation, activation and tendon force of the seven muscles during the "
-          "flex-then-extend pattern.")),
-        ("arm_fibre_lengths.png", plot_fibre_lengths,
-         ("Planar arm, fibre lengths relative to optimal: the flexor fibres shorten while the "
-          "elbow flexes and the triceps fibres are stretched, then the reverse.")),
-        ("arm_moment_arms.png", plot_moment_arms,
-         ("Planar arm, moment arms about shoulder and elbow as the pose changes (positive: "
-          "tension flexes the joint).")),
-    ]
-    written = []
-    for name, plot, caption in figures:
-        plot(result).savefig(out / name, dpi=110)
-        written.append((name, caption))
-    animate(arm, result, out / "arm.gif", max_frames=56,
-            title="planar arm: flex, then extend the elbow")
-    written.append(("arm.gif", ("Animation of the planar arm flexing then extending its elbow: "
-                                "bones in grey, muscle paths coloured by activation (blue "
-                                "relaxed, red the most active).")))
-    return written
+    settings = {"model": "planar_arm (built in)", "excitation": "flex_extend_excitation (0.3-1.5 s "
+                "flexors 0.10, 1.5-2.7 s triceps 0.15, baseline 0.02)", "duration": DEMO_DURATION,
+                "key": DEMO_KEY}
+    paths = write_run(arm, result, out, settings=settings, gif=True, gif_frames=56,
+                      gif_title="planar arm: flex, then extend the elbow", progress=progress)
+    data = [p.name for p in paths if p.suffix in (".csv", ".sto", ".json")]
+    captions = {
+        "joint_angles.png":
+            (f"Planar arm, shoulder and elbow angles: the elbow flexes to {peak:.0f} deg while "
+             f"the flexors are excited (0.3-1.5 s), then the triceps extend it to {low:.0f} deg "
+             f"(1.5-2.7 s)."),
+        "muscle_forces.png":
+            ("Planar arm, excitation, activation and tendon force of the seven muscles during the "
+             "flex-then-extend pattern; muscles driven alike share one activation line, named "
+             "together in the legend."),
+        "fibre_lengths.png":
+            ("Planar arm, fibre lengths relative to optimal: the flexor fibres shorten while the "
+             "elbow flexes and the triceps fibres are stretched, then the reverse."),
+        "moment_arms.png":
+            ("Planar arm, moment arms about shoulder and elbow as the pose changes (positive: "
+             "tension flexes the joint); heads that share a path over a joint share a line "
+             "(BIClong = BICshort at the elbow)."),
+        "animation.gif":
+            ("Animation of the planar arm flexing then extending its elbow: bones in grey, muscle "
+             "paths coloured by activation (blue relaxed, red the most active)."),
+    }
+    return [(p.name, captions[p.name], data) for p in paths if p.name in captions]

@@ -2,8 +2,8 @@
 
 Every function returns a :class:`matplotlib.figure.Figure` built without ``pyplot`` (so no
 global figure state and no GUI backend: figures render on the Agg canvas), with axis labels in
-units and legends; :func:`save_figure` writes a PNG atomically. Nothing here simulates: the
-figures are functions of results (DESIGN principle 6).
+units and legends, in the one style of :mod:`myotendon.viz.style`; :func:`save_figure` writes
+a PNG atomically. Nothing here simulates: the figures are functions of results.
 
 >>> from myotendon.presets import geyer_herr_2010
 >>> fig = plot_curves(geyer_herr_2010()["VAS"])
@@ -13,11 +13,7 @@ figures are functions of results (DESIGN principle 6).
 
 from __future__ import annotations
 
-import contextlib
-import os
-from collections.abc import Iterator, Sequence
-from pathlib import Path
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -25,61 +21,20 @@ from myotendon import curves
 from myotendon.experiments import ExperimentResult, static_force_norm
 from myotendon.params import MuscleParams, MuscleSet, MusclesLike, as_muscle_set
 from myotendon.trajectory import Trajectory
+from myotendon.viz.style import (
+    LINESTYLES,
+    MARKERS,
+    act_color,
+    figure,
+    muscle_color,
+    panel_label,
+    save_figure,
+    signed_color,
+    style,
+)
 
-STYLE: dict[str, Any] = {
-    "font.size": 9, "axes.titlesize": 10, "axes.titleweight": "bold", "axes.labelsize": 9,
-    "legend.fontsize": 7.5, "legend.frameon": False, "xtick.labelsize": 8, "ytick.labelsize": 8,
-    "axes.grid": True, "grid.alpha": 0.3, "grid.linewidth": 0.6,
-    "axes.spines.top": False, "axes.spines.right": False,
-    "lines.linewidth": 1.6, "lines.markersize": 4.5, "figure.facecolor": "white",
-}
-"""The one style of every figure (Matplotlib rc parameters)."""
-
-DPI = 130
-"""Resolution of saved PNGs [dots per inch]."""
-
-_TAB10 = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-          "#7f7f7f", "#bcbd22", "#17becf"]
-MUSCLE_COLORS: dict[str, str] = dict(zip(("SOL", "TA", "GAS", "VAS", "HAM", "GLU", "HFL"), _TAB10))
-"""A fixed colour per preset muscle, the same in every figure."""
-
-_MARKERS = "osD^v<>ph*"
-
-
-def muscle_color(name: str, index: int = 0) -> str:
-    """The muscle's colour: fixed for the presets, else by position."""
-    return MUSCLE_COLORS.get(name, _TAB10[index % len(_TAB10)])
-
-
-@contextlib.contextmanager
-def style() -> Iterator[None]:
-    """Context in which a figure gets the package style (:data:`STYLE`); use it around
-    figure creation and saving."""
-    import matplotlib
-
-    with matplotlib.rc_context(STYLE):
-        yield
-
-
-def _figure(width: float, height: float):
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width, height), layout="constrained")
-
-
-def save_figure(fig, path: str | os.PathLike[str], *, dpi: int = DPI) -> Path:
-    """Save ``fig`` as PNG at ``path`` through a temporary file and a rename; returns the path."""
-    from myotendon.io import atomic_path
-
-    p = Path(path)
-    with style(), atomic_path(p) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    return p
-
-
-def _panel_label(ax, text: str) -> None:
-    ax.set_title(text, loc="left")
-
+__all__ = ["plot_curves", "plot_experiment", "plot_isokinetic", "plot_isometric", "plot_isotonic",
+           "plot_presets", "plot_stimulus", "plot_trajectory", "save_figure"]
 
 # --- muscles -------------------------------------------------------------------------------
 
@@ -95,7 +50,7 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
 
     m = muscle
     with style():
-        fig = _figure(9.0, 6.6)
+        fig = figure(9.0, 6.6)
         axs = fig.subplots(2, 2)
         x = np.linspace(0.0, 2.0, 401)
         ax = axs[0, 0]
@@ -110,7 +65,7 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         ax.set(xlim=(0, 2), ylim=(0, 2.0), xlabel=r"fibre length $l_{CE}/l_{opt}$ [1]",
                ylabel=r"force / $F_{max}$ [1]")
         ax.legend(loc="upper left")
-        _panel_label(ax, "(a) length dependence")
+        panel_label(ax, "(a) length dependence")
 
         ax = axs[0, 1]
         v = np.linspace(-1.1, 1.15, 451)
@@ -125,7 +80,7 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         ax.set(xlim=(-1.1, 1.15), ylim=(0, 1.8), xlabel=r"fibre velocity $v_{CE}/(v_{max} l_{opt})$ [1]",
                ylabel=r"$f_V$ [1]")
         ax.legend(loc="upper left")
-        _panel_label(ax, "(b) force-velocity")
+        panel_label(ax, "(b) force-velocity")
 
         ax = axs[1, 0]
         eps = np.linspace(-0.01, 0.06, 300)
@@ -136,7 +91,7 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         ax.set(xlim=(-1, 6), ylim=(0, 2.3), xlabel=r"tendon strain $(l_{SE} - l_{slack})/l_{slack}$ [%]",
                ylabel=r"$f_{SE}$ [1]")
         ax.legend(loc="upper left")
-        _panel_label(ax, "(c) tendon (series elastic)")
+        panel_label(ax, "(c) tendon (series elastic)")
 
         ax = axs[1, 1]
         # from where the fibre still fits inside the unit: with a slack tendon the buffer holds it
@@ -148,31 +103,17 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         for j, a in enumerate((0.0, 0.25, 0.5, 1.0)):
             l_ce = equilibrium(ms, l_mtu, a, formulation=formulation)
             f = mtu_forces(ms, l_mtu, l_ce, 0.0, a, formulation=formulation)["f_se"]
-            ax.plot(l_mtu * 100.0, f, color=_act_color(a), label=f"a = {a:g}")
+            ax.plot(l_mtu * 100.0, f, color=act_color(a), label=f"a = {a:g}")
         ax.axvline((m.l_slack + m.l_opt) * 100.0, color="0.6", lw=0.8, ls=":")
         ax.text((m.l_slack + m.l_opt) * 100.0, m.f_max * 1.55, r" $l_{slack} + l_{opt}$", fontsize=7.5)
         ax.set(xlim=(l_lo * 100, l_hi * 100), ylim=(0, m.f_max * 1.7), xlabel="MTU length [cm]",
                ylabel="static tendon force [N]")
         ax.legend(loc="upper left", title="activation", title_fontsize=7.5)
-        _panel_label(ax, f"(d) {m.name}: static MTU force-length")
+        panel_label(ax, f"(d) {m.name}: static MTU force-length")
         fig.suptitle(f"Element curves of {m.name}  (F_max = {m.f_max:g} N, l_opt = {m.l_opt * 100:g} cm, "
                      f"l_slack = {m.l_slack * 100:g} cm, v_max = {m.v_max:g} l_opt/s; {formulation})",
                      fontsize=10)
     return fig
-
-
-def _signed_color(x: float, x_max: float) -> tuple:
-    """Blue for shortening (``x < 0``), red for lengthening, darker for larger ``|x|``."""
-    from matplotlib import colormaps
-
-    level = 0.4 + 0.55 * min(abs(x) / x_max, 1.0) if x_max > 0 else 0.95
-    return colormaps["Blues" if x < 0 else "Reds"](level)
-
-
-def _act_color(a: float) -> str:
-    from matplotlib import colormaps
-
-    return colormaps["viridis"](0.85 * (1.0 - a))
 
 
 def plot_presets(muscles: MusclesLike):
@@ -182,20 +123,20 @@ def plot_presets(muscles: MusclesLike):
     x = np.arange(len(names))
     colors = [muscle_color(nm, i) for i, nm in enumerate(names)]
     with style():
-        fig = _figure(10.0, 3.4)
+        fig = figure(10.0, 3.4)
         axs = fig.subplots(1, 3)
         axs[0].bar(x, ms.f_max, color=colors)
         axs[0].set(ylabel=r"$F_{max}$ [N]")
-        _panel_label(axs[0], "maximum isometric force")
+        panel_label(axs[0], "maximum isometric force")
         axs[1].bar(x, ms.l_opt * 100.0, color=colors, label=r"fibre $l_{opt}$")
         axs[1].bar(x, ms.l_slack * 100.0, bottom=ms.l_opt * 100.0, color=colors, alpha=0.35,
                    hatch="//", edgecolor="0.4", label=r"tendon $l_{slack}$")
         axs[1].set(ylabel="length [cm]")
         axs[1].legend(loc="upper right")
-        _panel_label(axs[1], "fibre and tendon lengths")
+        panel_label(axs[1], "fibre and tendon lengths")
         axs[2].bar(x, ms.v_max, color=colors)
         axs[2].set(ylabel=r"$v_{max}$ [$l_{opt}$/s]")
-        _panel_label(axs[2], "maximum shortening speed")
+        panel_label(axs[2], "maximum shortening speed")
         for ax in axs:
             ax.set_xticks(x, names)
             ax.grid(axis="x", visible=False)
@@ -213,7 +154,7 @@ def plot_trajectory(tr: Trajectory, muscles: Sequence[str] | None = None):
     names = list(tr.names if muscles is None else muscles)
     have = set(tr.fields)
     with style():
-        fig = _figure(8.5, 9.0)
+        fig = figure(8.5, 9.0)
         axs = fig.subplots(5, 1, sharex=True, height_ratios=[1, 0.7, 1, 1, 1.3])
         for i, nm in enumerate(names):
             d = tr.muscle(nm)
@@ -232,15 +173,15 @@ def plot_trajectory(tr: Trajectory, muscles: Sequence[str] | None = None):
                 if f in have:
                     axs[4].plot(tr.t, d[f], color=c, ls=ls, lw=1.6 if f == "f_se" else 1.0)
         axs[0].set(ylabel="[1]", ylim=(-0.05, 1.05))
-        _panel_label(axs[0], "activation a (solid), excitation u (dashed)")
+        panel_label(axs[0], "activation a (solid), excitation u (dashed)")
         axs[1].set(ylabel="[cm]")
-        _panel_label(axs[1], "MTU length l_MTU")
+        panel_label(axs[1], "MTU length l_MTU")
         axs[2].set(ylabel="[cm]")
-        _panel_label(axs[2], "fibre length l_CE")
+        panel_label(axs[2], "fibre length l_CE")
         axs[3].set(ylabel="[m/s]")
-        _panel_label(axs[3], "fibre velocity v_CE (lengthening positive)")
+        panel_label(axs[3], "fibre velocity v_CE (lengthening positive)")
         axs[4].set(ylabel="force [N]", xlabel="time [s]")
-        _panel_label(axs[4], "tendon force F_SE (solid), F_CE (dashed), F_PE (dotted), F_BE (dash-dot)")
+        panel_label(axs[4], "tendon force F_SE (solid), F_CE (dashed), F_PE (dotted), F_BE (dash-dot)")
         fig.legend(*axs[0].get_legend_handles_labels(), loc="outside upper right", ncol=min(len(names), 7))
         meta = tr.meta
         fig.suptitle(f"Simulation ({meta.get('method', '?')}, dt = {meta.get('dt', float('nan')):g} s, "
@@ -272,11 +213,11 @@ def plot_isometric(result: ExperimentResult, muscle: str | None = None):
     pts = result.select("points", muscle=name)
     acts = sorted(set(pts["a"].tolist()))
     with style():
-        fig = _figure(10.5, 4.2)
+        fig = figure(10.5, 4.2)
         ax, ax2 = fig.subplots(1, 2, width_ratios=[1.35, 1])
         x = np.linspace(min(pts["l_ce_norm"].min(), 0.5), max(pts["l_ce_norm"].max(), 1.6), 300)
         for a in acts:
-            c = _act_color(a)
+            c = act_color(a)
             sel = np.abs(pts["a"] - a) < 1e-12
             total = m.f_max * static_force_norm(one, x[:, None], a)[:, 0]
             active = m.f_max * a * curves.force_length(x, w=m.w, c=m.c)
@@ -296,19 +237,19 @@ def plot_isometric(result: ExperimentResult, muscle: str | None = None):
         ax.legend(handles=handles, loc="upper left")
         ax.set(xlabel=r"settled fibre length $l_{CE}/l_{opt}$ [1]", ylabel="force [N]",
                ylim=(0, m.f_max * 1.65))
-        _panel_label(ax, f"(a) {name}: isometric force-length")
+        panel_label(ax, f"(a) {name}: isometric force-length")
         thr = result.summary.get("threshold_pct", 0.5)
         for i, nm in enumerate(result.muscles):
             p = result.select("points", muscle=nm)
             err = np.maximum(np.abs(p["error_norm"]) * 100.0, 1e-11)
-            ax2.semilogy(p["l_ce_norm"], err, _MARKERS[i % len(_MARKERS)], color=muscle_color(nm, i),
+            ax2.semilogy(p["l_ce_norm"], err, MARKERS[i % len(MARKERS)], color=muscle_color(nm, i),
                          ms=3.5, mfc="none", label=nm)
         ax2.axhline(thr, color="C3", lw=1.2, ls="--")
         ax2.text(ax2.get_xlim()[0], thr * 1.3, f" required: {thr:g} % of F_max", color="C3", fontsize=7.5)
         ax2.set(xlabel=r"settled fibre length $l_{CE}/l_{opt}$ [1]",
                 ylabel=r"|sim $-$ analytic| [% of $F_{max}$] (floor 1e-11)", ylim=(5e-12, 30))
         ax2.legend(loc="upper right", ncol=4)
-        _panel_label(ax2, "(b) deviation from a f_L + f_PE, all muscles")
+        panel_label(ax2, "(b) deviation from a f_L + f_PE, all muscles")
     return fig
 
 
@@ -332,11 +273,11 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
     show = [L for L in loads if any(abs(L - s) < 1e-9 for s in (0.0, 0.25, 0.5, 0.75, 1.0, 1.2, 1.4))] or loads
     lmax = max(max(loads) - 1.0, 1e-9)
     with style():
-        fig = _figure(10.5, 7.2)
+        fig = figure(10.5, 7.2)
         axs = fig.subplots(2, 2)
         for L in show:
             sel = np.abs(tr["load_norm"] - L) < 1e-9
-            c = _signed_color(L - 1.0, 1.0 if L <= 1.0 else lmax) if L != 1.0 else "0.2"
+            c = signed_color(L - 1.0, 1.0 if L <= 1.0 else lmax) if L != 1.0 else "0.2"
             axs[0, 0].plot(tr["time"][sel] * 1e3, tr["force_norm"][sel], color=c, label=f"{L:g}")
             axs[0, 1].plot(tr["time"][sel] * 1e3, tr["l_ce_norm"][sel], color=c, label=f"{L:g}")
         w = result.meta.get("window_s", [0.002, 0.006])
@@ -345,12 +286,12 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
             ax.axvspan(w[0] * 1e3, w[1] * 1e3, color="0.85", alpha=0.5, lw=0)
         axs[0, 0].set(xlabel="time since release [ms]", ylabel=r"tendon force / $F_{max}$ [1]")
         axs[0, 0].legend(title=r"load [$F_{max}$]", title_fontsize=7.5, loc="center left", ncol=2)
-        _panel_label(axs[0, 0], f"(a) {name}: force clamped at the load")
+        panel_label(axs[0, 0], f"(a) {name}: force clamped at the load")
         axs[0, 1].set(xlabel="time since release [ms]", ylabel=r"fibre length $l_{CE}/l_{opt}$ [1]")
         axs[0, 1].text(0.03, 0.3, f"grey window ({w[0] * 1e3:g}-{w[1] * 1e3:g} ms after the release):\n"
                        "fibre velocity measured there\nby finite differences", transform=axs[0, 1].transAxes,
                        fontsize=7.5, va="center")
-        _panel_label(axs[0, 1], f"(b) {name}: fibre shortens or lengthens")
+        panel_label(axs[0, 1], f"(b) {name}: fibre shortens or lengthens")
 
         ax = axs[1, 0]
         v = np.linspace(-1.0, 0.12, 300)
@@ -358,18 +299,18 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
                 label=r"analytic $f_V$ (at $l_{opt}$, a = 1)")
         for i, nm in enumerate(result.muscles):
             p = result.select("points", muscle=nm)
-            ax.plot(p["v_norm"], p["load_norm"], _MARKERS[i % len(_MARKERS)], color=muscle_color(nm, i),
+            ax.plot(p["v_norm"], p["load_norm"], MARKERS[i % len(MARKERS)], color=muscle_color(nm, i),
                     mfc="none", label=nm)
         ax.set(xlabel=r"measured fibre velocity $v_{CE}/(v_{max} l_{opt})$ [1]",
                ylabel=r"load / $F_{max}$ [1]", xlim=(-1.05, 0.12), ylim=(-0.02, 1.5))
         ax.legend(loc="upper left", ncol=2)
-        _panel_label(ax, "(c) force-velocity from quick releases")
+        panel_label(ax, "(c) force-velocity from quick releases")
 
         ax = axs[1, 1]
         for i, nm in enumerate(result.muscles):
             p = result.select("points", muscle=nm)
             err = np.maximum(np.abs(p["error_norm"]) * 100.0, 1e-10)
-            ax.semilogy(p["load_norm"], err, _MARKERS[i % len(_MARKERS)], color=muscle_color(nm, i),
+            ax.semilogy(p["load_norm"], err, MARKERS[i % len(MARKERS)], color=muscle_color(nm, i),
                         mfc="none", ms=3.5, label=nm)
         s = result.summary
         ax.plot([0, 1], [s["shortening_threshold_pct"]] * 2, color="C3", ls="--", lw=1.2)
@@ -379,7 +320,7 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
         ax.set(xlabel=r"load / $F_{max}$ [1]", ylabel=r"|load $-$ analytic| [% of $F_{max}$] (floor 1e-10)",
                ylim=(1e-10, 30))
         ax.legend(loc="lower left", ncol=4)
-        _panel_label(ax, "(d) deviation from the force-velocity relation")
+        panel_label(ax, "(d) deviation from the force-velocity relation")
     return fig
 
 
@@ -394,12 +335,12 @@ def plot_isokinetic(result: ExperimentResult, muscle: str | None = None):
     speeds = sorted(set(tr["speed_norm"].tolist()))
     smax = max(abs(s) for s in speeds)
     with style():
-        fig = _figure(11.5, 4.0)
+        fig = figure(11.5, 4.0)
         axs = fig.subplots(1, 3)
         pts = result.select("points", muscle=name)
         for s in speeds:
             sel = np.abs(tr["speed_norm"] - s) < 1e-12
-            c = _signed_color(s, smax)
+            c = signed_color(s, smax)
             axs[0].plot(tr["time"][sel], tr["force_norm"][sel], color=c, label=f"{s:+g}")
             axs[1].plot(tr["time"][sel], tr["l_ce_norm"][sel], color=c, label=f"{s:+g}")
             axs[2].plot(tr["v_norm"][sel], tr["force_norm"][sel], color=c, lw=0.9, alpha=0.8)
@@ -409,21 +350,21 @@ def plot_isokinetic(result: ExperimentResult, muscle: str | None = None):
                 axs[1].plot(pts["time"][k], [1.0] * k.size, "o", color=c, mfc="none")
         axs[0].set(xlabel="time since ramp start [s]", ylabel=r"tendon force / $F_{max}$ [1]")
         axs[0].legend(title=r"MTU speed [$v_{max} l_{opt}$]", title_fontsize=7.5, ncol=2, loc="upper right")
-        _panel_label(axs[0], f"(a) {name}: force during ramps")
+        panel_label(axs[0], f"(a) {name}: force during ramps")
         axs[1].axhline(1.0, color="0.5", lw=0.8, ls=":")
         axs[1].set(xlabel="time since ramp start [s]", ylabel=r"fibre length $l_{CE}/l_{opt}$ [1]")
-        _panel_label(axs[1], f"(b) {name}: fibre length (o: passes $l_{{opt}}$)")
+        panel_label(axs[1], f"(b) {name}: fibre length (o: passes $l_{{opt}}$)")
         ax = axs[2]
         v = np.linspace(-1.0, 1.0, 400)
         ax.plot(v, curves.force_velocity(v, n=m.n, k=m.k), color="k", lw=1.3, label=r"analytic $f_V$ at $l_{opt}$")
         for i, nm in enumerate(result.muscles):
             p = result.select("points", muscle=nm)
-            ax.plot(p["v_norm"], p["force_norm"], _MARKERS[i % len(_MARKERS)], color=muscle_color(nm, i),
+            ax.plot(p["v_norm"], p["force_norm"], MARKERS[i % len(MARKERS)], color=muscle_color(nm, i),
                     mfc="none", label=nm)
         ax.set(xlabel=r"fibre velocity $v_{CE}/(v_{max} l_{opt})$ [1]", ylabel=r"tendon force / $F_{max}$ [1]",
                xlim=(-1.0, 1.0), ylim=(0, 1.7))
         ax.legend(loc="center left", title=r"at $l_{CE} = l_{opt}$:", title_fontsize=7.5)
-        _panel_label(ax, "(c) force vs fibre velocity")
+        panel_label(ax, "(c) force vs fibre velocity")
         ax.text(0.98, 0.03, f"thin lines: {name} ramps\nmarkers: fibre at $l_{{opt}}$", transform=ax.transAxes,
                 ha="right", va="bottom", fontsize=7.5)
     return fig
@@ -437,7 +378,7 @@ def plot_stimulus(result: ExperimentResult, muscle: str | None = None):
     row = result.summary["per_muscle"][name]
     t_ms = tr["time"] * 1e3
     with style():
-        fig = _figure(10.5, 4.0)
+        fig = figure(10.5, 4.0)
         ax, ax2 = fig.subplots(1, 2)
         ax.plot(t_ms, tr["u"], color="0.5", lw=1.0, ls="--", label="excitation u")
         ax.plot(t_ms, tr["a"], color="C0", label="activation a")
@@ -465,7 +406,7 @@ def plot_stimulus(result: ExperimentResult, muscle: str | None = None):
             for a_ in (ax, ax2):
                 a_.set_xlim(-10, min(150.0, float(t_ms.max())))
         ax.legend(loc="center right" if result.name == "twitch" else "center")
-        _panel_label(ax, f"(a) {name}: {result.name}")
+        panel_label(ax, f"(a) {name}: {result.name}")
         for i, nm in enumerate(result.muscles):
             p = result.select("traces", muscle=nm)
             base = float(p["force_norm"][np.searchsorted(p["time"], 0.0)])
@@ -481,7 +422,7 @@ def plot_stimulus(result: ExperimentResult, muscle: str | None = None):
             ax2.legend(loc="center right")
         else:
             ax2.legend(loc="center", bbox_to_anchor=(0.55, 0.45))
-        _panel_label(ax2, "(b) all muscles: active force, normalized")
+        panel_label(ax2, "(b) all muscles: active force, normalized")
     return fig
 
 

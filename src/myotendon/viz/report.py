@@ -1,10 +1,13 @@
 """Writing results to a folder, and the demo's report (``index.html``).
 
 The writers here are what the command line calls: each takes a result or a muscle, writes CSV
-+ PNG + a JSON summary into a folder (every file atomically) and returns the paths. The demo
-(:func:`build_demo`) runs all of them for the preset muscles, adds the MuJoCo arm model when
-:mod:`myotendon.mujoco` is installed, and writes ``summary.json`` and a self-contained
-``index.html``: every figure with a short text saying what is plotted and what to notice.
+(with its JSON sidecar) + PNG + a JSON summary into a folder (every file through a temporary
+name and a rename) and returns the paths: :func:`write_presets`, :func:`write_curves`,
+:func:`write_experiment`, :func:`write_simulation` (``myotendon simulate``) and
+:func:`write_run` (``myotendon run``, and the arm of the demo). Every summary has a ``units``
+entry. The demo (:func:`build_demo`) runs them for the preset muscles and the planar arm, and
+writes ``summary.json`` and a self-contained ``index.html``: every figure with a short text
+saying what is plotted and what to notice.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ log = logging.getLogger(__name__)
 def write_presets(ms: MuscleSet, out: Path) -> list[Path]:
     """``presets.csv`` (one row per muscle), ``presets.png``, ``presets_summary.json`` and
     ``presets.json`` (the CSV's units)."""
-    from myotendon import plot
+    from myotendon.viz import plot
 
     paths = [out / "presets.csv", out / "presets.png", out / "presets_summary.json"]
     cols = {"name": np.array(ms.names, dtype=str)} | {p: getattr(ms, p).copy() for p in PARAM_NAMES}
@@ -73,7 +76,7 @@ def curve_key_points(m: MuscleParams) -> dict[str, float]:
 def write_curves(m: MuscleParams, out: Path, formulation: str = "gh2010") -> tuple[list[Path], dict[str, Any]]:
     """``curves_NAME.csv`` (sampled curves), ``curves_NAME.png``, ``curves_NAME_summary.json``
     and ``curves_NAME.json`` (the CSV's units)."""
-    from myotendon import plot
+    from myotendon.viz import plot
 
     x = np.linspace(0.0, 2.0, 201)
     v = np.linspace(-1.0, 1.0, 201)
@@ -87,7 +90,8 @@ def write_curves(m: MuscleParams, out: Path, formulation: str = "gh2010") -> tup
     paths = [out / f"curves_{m.name}.csv", out / f"curves_{m.name}.png", out / f"curves_{m.name}_summary.json"]
     paths += write_table_csv(paths[0], samples, CURVE_UNITS, title=f"element curves of {m.name}")[1:]
     plot.save_figure(plot.plot_curves(m, formulation), paths[1])
-    summary = {"muscle": m.as_dict(), "formulation": formulation, "key_points": curve_key_points(m)}
+    summary = {"muscle": m.as_dict(), "formulation": formulation, "key_points": curve_key_points(m),
+               "units": {"muscle": PARAM_UNITS, "key_points": "normalized: curve values in 1 (force / F_max)"}}
     write_json(paths[2], summary)
     return paths, summary
 
@@ -95,14 +99,92 @@ def write_curves(m: MuscleParams, out: Path, formulation: str = "gh2010") -> tup
 def write_experiment(result: ExperimentResult, out: Path, plot_muscle: str | None = None) -> list[Path]:
     """``NAME_<table>.csv`` per table with its ``NAME_<table>.json``, ``NAME.png`` and
     ``NAME_summary.json``."""
-    from myotendon import plot
+    from myotendon.viz import plot
 
     paths = result.to_csv(out)
     paths.append(plot.save_figure(plot.plot_experiment(result, plot_muscle), out / f"{result.name}.png"))
     summary_path = out / f"{result.name}_summary.json"
-    write_json(summary_path, {"experiment": result.name, "muscles": list(result.muscles),
-                              "settings": result.meta, **result.summary})
+    write_json(summary_path, _with_units({"experiment": result.name, "muscles": list(result.muscles),
+                                          "settings": result.meta, **result.summary}))
     paths.append(summary_path)
+    return paths
+
+
+SUMMARY_UNITS = {
+    "_pct": "% of F_max", "_s": "s", "_ms": "ms", "_N": "N", "_m": "m", "_m_s": "m/s",
+    "_norm": "normalized: forces in F_max, lengths in l_opt, speeds in v_max l_opt",
+    "a_": "activation, 0-1", "_f_max": "F_max",
+}
+"""How to read the keys of a summary: a key's suffix (or prefix ``a_``) names its unit."""
+
+
+def _with_units(summary: dict[str, Any], units: dict[str, str] | None = None) -> dict[str, Any]:
+    return {**summary, "units": {**SUMMARY_UNITS, **(units or {})}}
+
+
+def write_simulation(tr, out: Path, settings: dict[str, Any]) -> tuple[list[Path], dict[str, Any]]:
+    """``simulate.csv`` (the trajectory; its metadata and units in ``simulate.json``),
+    ``simulate.sto`` (OpenSim), ``simulate.png`` and ``simulate_summary.json`` (settings,
+    final and peak values per muscle, units). Returns the paths and the per-muscle values."""
+    from myotendon.viz import plot
+
+    names = list(tr.names)
+    f_max = np.asarray(settings.pop("f_max"), dtype=float)
+    paths = [out / "simulate.csv", out / "simulate.sto", out / "simulate.png",
+             out / "simulate_summary.json", out / "simulate.json"]
+    tr.to_csv(paths[0])
+    tr.to_sto(paths[1])
+    plot.save_figure(plot.plot_trajectory(tr), paths[2])
+    per = {}
+    for j, m in enumerate(names):
+        per[m] = {"final_a": float(tr.a[-1, j]), "final_l_ce_m": float(tr.l_ce[-1, j]),
+                  "final_force_N": float(tr.f_se[-1, j]), "peak_force_N": float(tr.f_se[:, j].max()),
+                  "peak_force_norm": float(tr.f_se[:, j].max() / f_max[j]),
+                  "min_v_ce_m_s": float(tr.v_ce[:, j].min()), "max_v_ce_m_s": float(tr.v_ce[:, j].max())}
+    write_json(paths[3], _with_units({"settings": {**tr.meta, **settings}, "per_muscle": per},
+                                     {"final_a": "activation, 0-1", "peak_force_norm": "F_max",
+                                      "dt": "s", "duration": "s", "t_end": "s"}))
+    return paths, per
+
+
+def run_summary(result, settings: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The digest of a coupled run (:meth:`SimulationResult.summary`) with the status, the
+    settings and the units: each joint's range in its own unit (rad for hinges, m for
+    slides), per muscle the peak tension [N], mean activation and fibre range."""
+    summary = result.summary()
+    slides = set(result.meta.get("slide_joints", ()))
+    for name, entry in summary["joints"].items():
+        entry["unit"] = "m" if name in slides else "rad"
+    summary["status"] = {"success": bool(result.success), "status": int(result.status),
+                         "message": result.message, "t_end_s": float(result.t_end)}
+    if settings is not None:
+        summary["settings"] = settings
+    return _with_units(summary, {"joints": "min, max, final: in each joint's unit (rad or m)",
+                                 "a_mean": "activation, 0-1", "l_ce_norm_range": "l_opt",
+                                 "dt": "s", "duration": "s", "wall_time_s": "s"})
+
+
+def write_run(model, result, out: Path, *, settings: dict[str, Any] | None = None, gif: bool = False,
+              gif_frames: int = 80, gif_title: str | None = None, progress: bool = False) -> list[Path]:
+    """Write a coupled run into ``out``: ``joints``, ``muscles`` and ``moment_arms`` as CSV (each
+    with its JSON sidecar) and OpenSim ``.sto``, the figures of :mod:`myotendon.viz.coupled`,
+    ``animation.gif`` if ``gif``, and ``summary.json`` (:func:`run_summary`) last; every file
+    through a temporary name and a rename. Returns the paths written."""
+    from myotendon.viz.coupled import save_figures
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = list(result.to_csv(out)) + list(result.to_sto(out))
+    paths += [out / name for name, _ in save_figures(result, out)]
+    if gif:
+        from myotendon.viz.animate import animate
+
+        animate(model, result, out / "animation.gif", max_frames=gif_frames, title=gif_title,
+                progress=progress)
+        paths.append(out / "animation.gif")
+    summary = run_summary(result, settings)
+    summary["files"] = [p.name for p in paths] + ["summary.json"]
+    write_json(out / "summary.json", summary)
+    paths.append(out / "summary.json")
     return paths
 
 
@@ -285,13 +367,13 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     if arm_demo is not None:
         t0 = time.perf_counter()
         arm_dir = out / "arm"
-        arm_dir.mkdir(parents=True, exist_ok=True)
         try:
             figs = arm_demo(arm_dir, progress=progress)
             sections.append(_Section(
-                "The arm model", "A musculoskeletal arm in MuJoCo driven by these muscles "
-                "(`myotendon run`).", [(f"arm/{rel}", caption, []) for rel, caption in figs]))
-            files += [arm_dir / rel for rel, _ in figs]
+                "The arm model", "A musculoskeletal arm in MuJoCo driven by these muscles, "
+                "written as `myotendon run planar_arm --out DIR` writes a run.",
+                [(f"arm/{rel}", caption, [f"arm/{d}" for d in data]) for rel, caption, data in figs]))
+            files += sorted({arm_dir / rel for rel, _, data in figs} | {arm_dir / d for _, _, data in figs for d in data})
         except Exception as e:  # the demo still writes its report; the command then fails
             log.exception("arm demo failed")
             failures.append(f"arm demo failed: {type(e).__name__}: {e}")
@@ -304,11 +386,11 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     checks = _checks(results)
     failures += [f"check failed: {row[0]} = {row[1]} (required {row[2]})" for row in checks if not row[3]]
     seconds = round(time.perf_counter() - t_start, 2)
-    summary = {
+    summary = _with_units({
         "checks": [{"check": c, "measured": m, "required": r, "ok": ok} for c, m, r, ok in checks],
         "experiments": {k: {kk: vv for kk, vv in r.summary.items()} for k, r in results.items()},
         "timings_s": timings, "seconds": seconds, "failures": failures,
-    }
+    })
     write_json(out / "summary.json", summary)
     n_figures = sum(len(s.figures) for s in sections)
     write_index(out / "index.html", sections, checks, seconds)
@@ -317,11 +399,11 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
 
 
 def _find_arm():
-    """The arm demo function of :mod:`myotendon.mujoco.demo`, or ``(None, reason)``."""
+    """The arm demo function of :mod:`myotendon.viz.arm_demo`, or ``(None, reason)``."""
     try:
-        from myotendon.mujoco.demo import arm_demo
+        from myotendon.viz.arm_demo import arm_demo
     except ModuleNotFoundError as e:
-        if e.name in ("myotendon.mujoco", "myotendon.mujoco.demo"):
+        if e.name in ("myotendon.mujoco", "myotendon.viz.arm_demo"):
             return None, ""
         log.warning("arm model not available: %s", e)
         return None, f"the MuJoCo part could not be imported ({e})"
