@@ -133,9 +133,24 @@ def _range(low: float, high: float, low_open: bool) -> str:
     return f"{'(' if low_open else '['}{low:g}, {high:g}]"
 
 
+class _FiniteRange(click.FloatRange):
+    """``click.FloatRange`` that refuses NaN (which passes every comparison) and infinities."""
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> float:
+        v = super().convert(value, param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return v
+
+
 def seconds(low: float, high: float, *, low_open: bool = True) -> click.FloatRange:
-    """A number of seconds in ``(low, high]`` (``[low, high]`` with ``low_open=False``)."""
-    return click.FloatRange(low, high, min_open=low_open)
+    """A number of seconds in ``(low, high]`` (``[low, high]`` with ``low_open=False``); NaN
+    and infinities refused.
+
+    >>> seconds(0.0, 1.0).convert("0.5", None, None)
+    0.5
+    """
+    return _FiniteRange(low, high, min_open=low_open)
 
 
 def is_file(spec: str | None) -> bool:
