@@ -98,3 +98,78 @@ def test_curves_of_a_muscle_with_a_short_tendon(tmp_path):
     short = MuscleParams("SHORT", 600.0, 0.12, 0.005, 10.0)
     plot.save_figure(plot.plot_curves(short), tmp_path / "short.png")
     assert (tmp_path / "short.png").stat().st_size > 0
+
+
+# --- what every figure must do (issue #9): legends clear of data, units, curves distinguishable --
+
+
+def _all_figures(results, two, gh2010):
+    from myotendon.viz.style import figure
+
+    figs = {name: plot.plot_experiment(results[name], "SOL") for name in results}
+    figs |= {f"{n}-default": plot.plot_experiment(results[n]) for n in results}
+    figs["curves"] = plot.plot_curves(gh2010["SOL"])
+    figs["presets"] = plot.plot_presets(gh2010)
+    tr = myotendon.simulate(two, 0.1, 1e-3, two.l_opt + two.l_slack, 1.0, a0=0.01)
+    figs["trajectory"] = plot.plot_trajectory(tr)
+    assert figure(1, 1).canvas is not None
+    return figs
+
+
+def test_no_legend_covers_data_and_every_y_axis_names_quantity_and_unit(results, two, gh2010):
+    from myotendon.viz.style import legend_overlaps, unlabelled_axes
+
+    for name, fig in _all_figures(results, two, gh2010).items():
+        assert legend_overlaps(fig) == [], name
+        assert unlabelled_axes(fig) == [], name
+
+
+def test_the_checks_catch_a_covering_legend_and_a_bare_unit():
+    from myotendon.viz.style import figure, legend_overlaps, unlabelled_axes
+
+    fig = figure(4, 3)
+    ax = fig.subplots()
+    ax.plot([0, 1], [1, 1], label="flat at the top")
+    ax.set_ylabel("[1]")
+    ax.legend(loc="center")
+    assert legend_overlaps(fig) and unlabelled_axes(fig)
+
+
+def test_curves_on_each_other_are_named_together(two):
+    from myotendon.viz.style import coincident_groups
+
+    assert coincident_groups([np.zeros(3), np.full(3, 1e-9), np.ones(3)]) == [[0, 1], [2]]
+    tr = myotendon.simulate(two, 0.1, 1e-3, two.l_opt + two.l_slack, 1.0, a0=0.01)
+    titles = [ax.get_title(loc="left") for ax in plot.plot_trajectory(tr).axes]
+    assert "on each other: VAS = SOL" in titles[0]            # same activation dynamics
+    assert "F_SE = F_CE (VAS, SOL)" in titles[4] and "F_PE = F_BE = 0" in titles[4]
+
+
+def test_isotonic_shows_the_lengthening_branch_and_twitch_its_offsets(results):
+    fig = plot.plot_experiment(results["isotonic"])
+    inset = [c for ax in fig.axes for c in ax.child_axes if c.get_title() == "lengthening (load > 1)"]
+    assert len(inset) == 1
+    lo, hi = inset[0].get_xlim()
+    v_len = results["isotonic"].tables["points"]["v_norm"]
+    assert lo <= 0.0 and hi >= v_len.max() and hi < 0.2      # zoomed on the eccentric points
+    fig = plot.plot_experiment(results["twitch"])
+    texts = " ".join(t.get_text() for ax in fig.axes for t in ax.texts)
+    assert "resting force" in texts
+    legend = fig.axes[1].get_legend()
+    assert "peak rise" in legend.get_title().get_text()
+
+
+def test_coupled_run_figures_pass_the_same_checks():
+    import myotendon.mujoco as mm
+    from myotendon.viz.arm_demo import flex_extend_excitation
+    from myotendon.viz.coupled import FIGURES
+    from myotendon.viz.style import legend_overlaps, unlabelled_axes
+
+    arm = mm.load_builtin("planar_arm")
+    result = arm.simulate(0.6, flex_extend_excitation(arm.names, flex=(0.1, 0.6, 0.3)), key="rest", every=5)
+    for name, (make, _) in FIGURES.items():
+        fig = make(result)
+        assert legend_overlaps(fig) == [] and unlabelled_axes(fig) == [], name
+    labels = [t.get_text() for ax in FIGURES["moment_arms.png"][0](result).axes
+              for t in ax.get_legend().get_texts()]
+    assert "BIClong = BICshort" in labels          # the two heads share the elbow path

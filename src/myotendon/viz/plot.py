@@ -22,9 +22,9 @@ from myotendon.experiments import ExperimentResult, static_force_norm
 from myotendon.params import MuscleParams, MuscleSet, MusclesLike, as_muscle_set
 from myotendon.trajectory import Trajectory
 from myotendon.viz.style import (
-    LINESTYLES,
     MARKERS,
     act_color,
+    coincident_groups,
     figure,
     muscle_color,
     panel_label,
@@ -62,9 +62,9 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
             ax.axvline(xv, color="0.6", lw=0.8, ls=":")
         ax.annotate(r"$f_L(1\pm w) = 0.05$", (1.0 + m.w, 0.05), xytext=(1.6, 0.6), fontsize=7.5,
                     arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 0.8})
-        ax.set(xlim=(0, 2), ylim=(0, 2.0), xlabel=r"fibre length $l_{CE}/l_{opt}$ [1]",
-               ylabel=r"force / $F_{max}$ [1]")
-        ax.legend(loc="upper left")
+        ax.set(xlim=(0, 2), ylim=(0, 2.0), xlabel=r"fibre length $l_{CE}$ [$l_{opt}$]",
+               ylabel=r"force [$F_{max}$]")
+        ax.legend(loc="upper center")
         panel_label(ax, "(a) length dependence")
 
         ax = axs[0, 1]
@@ -77,8 +77,8 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         ax.text(0.05, 0.2, "lengthening →", fontsize=7.5, color="0.3")
         ax.text(1.0, 1.62, "linear beyond 1\n(slope 100) ", fontsize=7, color="0.3", ha="right")
         ax.text(-0.6, 0.2, "← shortening", fontsize=7.5, color="0.3")
-        ax.set(xlim=(-1.1, 1.15), ylim=(0, 1.8), xlabel=r"fibre velocity $v_{CE}/(v_{max} l_{opt})$ [1]",
-               ylabel=r"$f_V$ [1]")
+        ax.set(xlim=(-1.1, 1.15), ylim=(0, 1.8), xlabel=r"fibre velocity $v_{CE}$ [$v_{max} l_{opt}$]",
+               ylabel=r"force-velocity factor $f_V$ [1]")
         ax.legend(loc="upper left")
         panel_label(ax, "(b) force-velocity")
 
@@ -89,7 +89,7 @@ def plot_curves(muscle: MuscleParams, formulation: str = "gh2010"):
         ax.axvline(m.eps_ref * 100.0, color="0.6", lw=0.8, ls=":")
         ax.text(m.eps_ref * 100.0 + 0.1, 0.15, rf"$\varepsilon_{{ref}}$ = {m.eps_ref * 100:g} %", fontsize=7.5)
         ax.set(xlim=(-1, 6), ylim=(0, 2.3), xlabel=r"tendon strain $(l_{SE} - l_{slack})/l_{slack}$ [%]",
-               ylabel=r"$f_{SE}$ [1]")
+               ylabel=r"tendon force $f_{SE}$ [$F_{max}$]")
         ax.legend(loc="upper left")
         panel_label(ax, "(c) tendon (series elastic)")
 
@@ -172,21 +172,57 @@ def plot_trajectory(tr: Trajectory, muscles: Sequence[str] | None = None):
             for f, ls in (("f_se", "-"), ("f_ce", "--"), ("f_pe", ":"), ("f_be", "-.")):
                 if f in have:
                     axs[4].plot(tr.t, d[f], color=c, ls=ls, lw=1.6 if f == "f_se" else 1.0)
-        axs[0].set(ylabel="[1]", ylim=(-0.05, 1.05))
-        panel_label(axs[0], "activation a (solid), excitation u (dashed)")
-        axs[1].set(ylabel="[cm]")
+        axs[0].set(ylabel="a, u [0-1]", ylim=(-0.05, 1.05))
+        panel_label(axs[0], "activation a (solid), excitation u (dashed)" + _alike(tr, names, ["a"]))
+        axs[1].set(ylabel=r"$l_{MTU}$ [cm]")
         panel_label(axs[1], "MTU length l_MTU")
-        axs[2].set(ylabel="[cm]")
+        axs[2].set(ylabel=r"$l_{CE}$ [cm]")
         panel_label(axs[2], "fibre length l_CE")
-        axs[3].set(ylabel="[m/s]")
+        axs[3].set(ylabel=r"$v_{CE}$ [m/s]")
         panel_label(axs[3], "fibre velocity v_CE (lengthening positive)")
         axs[4].set(ylabel="force [N]", xlabel="time [s]")
-        panel_label(axs[4], "tendon force F_SE (solid), F_CE (dashed), F_PE (dotted), F_BE (dash-dot)")
+        panel_label(axs[4], "tendon force F_SE (solid), F_CE (dashed), F_PE (dotted), F_BE (dash-dot)"
+                    + _alike_forces(tr, names, [f for f in ("f_se", "f_ce", "f_pe", "f_be") if f in have]))
         fig.legend(*axs[0].get_legend_handles_labels(), loc="outside upper right", ncol=min(len(names), 7))
         meta = tr.meta
         fig.suptitle(f"Simulation ({meta.get('method', '?')}, dt = {meta.get('dt', float('nan')):g} s, "
                      f"{meta.get('formulation', '?')})", fontsize=10, x=0.02, ha="left")
     return fig
+
+
+def _alike(tr: Trajectory, names: Sequence[str], fields: Sequence[str]) -> str:
+    """``"; on each other: VAS = SOL"``: the curves of ``fields`` x ``names`` that lie on each
+    other (:func:`~myotendon.viz.style.coincident_groups`), to name in a panel title; ``""``
+    when every curve shows."""
+    fields = [f for f in fields if f in tr.fields]
+    if not fields:
+        return ""
+    keys = [(nm, f) for f in fields for nm in names]
+    groups = [g for g in coincident_groups([tr.muscle(nm)[f] for nm, f in keys]) if len(g) > 1]
+    if not groups:
+        return ""
+    label = (lambda k: keys[k][0]) if len(fields) == 1 else (lambda k: f"{keys[k][0]} {keys[k][1].upper()}")
+    parts = [" = ".join(label(k) for k in g) for g in groups[:3]]
+    return "\non each other: " + "; ".join(parts) + ("; ..." if len(groups) > 3 else "")
+
+
+def _alike_forces(tr: Trajectory, names: Sequence[str], fields: Sequence[str]) -> str:
+    """``"; on each other: F_CE = F_SE (VAS, SOL); F_PE = F_BE = 0 (VAS, SOL)"``: per muscle,
+    the element forces whose curves lie on each other, muscles with the same pattern together."""
+    short = {"f_se": "F_SE", "f_ce": "F_CE", "f_pe": "F_PE", "f_be": "F_BE"}
+    patterns: dict[str, list[str]] = {}
+    for nm in names:
+        d = tr.muscle(nm)
+        scale = max(float(np.abs(d[f]).max()) for f in fields) if fields else 0.0
+        for g in coincident_groups([d[f] for f in fields]):
+            if len(g) < 2:
+                continue
+            zero = scale > 0 and float(np.abs(d[fields[g[0]]]).max()) <= 2e-3 * scale
+            text = " = ".join(short[fields[k]] for k in g) + (" = 0" if zero else "")
+            patterns.setdefault(text, []).append(nm)
+    if not patterns:
+        return ""
+    return "\non each other: " + "; ".join(f"{t} ({', '.join(m)})" for t, m in patterns.items())
 
 
 # --- experiments ---------------------------------------------------------------------------
@@ -235,7 +271,7 @@ def plot_isometric(result: ExperimentResult, muscle: str | None = None):
             Line2D([], [], color="0.35", lw=1.0, ls=":", marker="x", ms=3.5, label="passive F_PE: sim (x), f_PE (dotted)"),
         ]
         ax.legend(handles=handles, loc="upper left")
-        ax.set(xlabel=r"settled fibre length $l_{CE}/l_{opt}$ [1]", ylabel="force [N]",
+        ax.set(xlabel=r"settled fibre length $l_{CE}$ [$l_{opt}$]", ylabel="force [N]",
                ylim=(0, m.f_max * 1.65))
         panel_label(ax, f"(a) {name}: isometric force-length")
         thr = result.summary.get("threshold_pct", 0.5)
@@ -246,7 +282,7 @@ def plot_isometric(result: ExperimentResult, muscle: str | None = None):
                          ms=3.5, mfc="none", label=nm)
         ax2.axhline(thr, color="C3", lw=1.2, ls="--")
         ax2.text(ax2.get_xlim()[0], thr * 1.3, f" required: {thr:g} % of F_max", color="C3", fontsize=7.5)
-        ax2.set(xlabel=r"settled fibre length $l_{CE}/l_{opt}$ [1]",
+        ax2.set(xlabel=r"settled fibre length $l_{CE}$ [$l_{opt}$]",
                 ylabel=r"|sim $-$ analytic| [% of $F_{max}$] (floor 1e-11)", ylim=(5e-12, 30))
         ax2.legend(loc="upper right", ncol=4)
         panel_label(ax2, "(b) deviation from a f_L + f_PE, all muscles")
@@ -284,10 +320,10 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
         for ax in axs[0]:
             ax.axvline(0.0, color="0.5", lw=0.8)
             ax.axvspan(w[0] * 1e3, w[1] * 1e3, color="0.85", alpha=0.5, lw=0)
-        axs[0, 0].set(xlabel="time since release [ms]", ylabel=r"tendon force / $F_{max}$ [1]")
+        axs[0, 0].set(xlabel="time since release [ms]", ylabel=r"tendon force [$F_{max}$]")
         axs[0, 0].legend(title=r"load [$F_{max}$]", title_fontsize=7.5, loc="center left", ncol=2)
         panel_label(axs[0, 0], f"(a) {name}: force clamped at the load")
-        axs[0, 1].set(xlabel="time since release [ms]", ylabel=r"fibre length $l_{CE}/l_{opt}$ [1]")
+        axs[0, 1].set(xlabel="time since release [ms]", ylabel=r"fibre length $l_{CE}$ [$l_{opt}$]")
         axs[0, 1].text(0.03, 0.3, f"grey window ({w[0] * 1e3:g}-{w[1] * 1e3:g} ms after the release):\n"
                        "fibre velocity measured there\nby finite differences", transform=axs[0, 1].transAxes,
                        fontsize=7.5, va="center")
@@ -295,15 +331,31 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
 
         ax = axs[1, 0]
         v = np.linspace(-1.0, 0.12, 300)
-        ax.plot(v, curves.force_velocity(v, n=m.n, k=m.k), color="k", lw=1.2,
-                label=r"analytic $f_V$ (at $l_{opt}$, a = 1)")
-        for i, nm in enumerate(result.muscles):
-            p = result.select("points", muscle=nm)
-            ax.plot(p["v_norm"], p["load_norm"], MARKERS[i % len(MARKERS)], color=muscle_color(nm, i),
-                    mfc="none", label=nm)
-        ax.set(xlabel=r"measured fibre velocity $v_{CE}/(v_{max} l_{opt})$ [1]",
-               ylabel=r"load / $F_{max}$ [1]", xlim=(-1.05, 0.12), ylim=(-0.02, 1.5))
-        ax.legend(loc="upper left", ncol=2)
+        points = [result.select("points", muscle=nm) for nm in result.muscles]
+        # the lengthening branch spans a hundredth of the shortening one in v: an inset shows it
+        inset = ax.inset_axes((0.13, 0.47, 0.36, 0.45))
+        v_len = max([float(p["v_norm"].max()) for p in points] + [0.01]) * 1.15
+        for target, vv in ((ax, v), (inset, np.linspace(-0.1 * v_len, v_len, 200))):
+            target.plot(vv, curves.force_velocity(vv, n=m.n, k=m.k), color="k", lw=1.2,
+                        label=r"analytic $f_V$ (at $l_{opt}$, a = 1)")
+            for i, (nm, p) in enumerate(zip(result.muscles, points)):
+                target.plot(p["v_norm"], p["load_norm"], MARKERS[i % len(MARKERS)],
+                            color=muscle_color(nm, i), mfc="none", label=nm)
+        inset.set(xlim=(-0.1 * v_len, v_len), ylim=(0.95, float(curves.force_velocity(v_len, n=m.n, k=m.k)) + 0.05),
+                  xlabel=r"$v_{CE}$ [$v_{max} l_{opt}$]", ylabel=r"load [$F_{max}$]")
+        inset.set_title("lengthening (load > 1)", fontsize=7.5)
+        inset.tick_params(labelsize=6.5)
+        inset.xaxis.label.set_size(7)
+        inset.yaxis.label.set_size(7)
+        ax.indicate_inset_zoom(inset, edgecolor="0.5")
+        ax.set(xlabel=r"measured fibre velocity $v_{CE}$ [$v_{max} l_{opt}$]",
+               ylabel=r"load [$F_{max}$]", xlim=(-1.05, 0.12), ylim=(-0.02, 1.5))
+        groups = coincident_groups([np.concatenate([p["v_norm"], p["load_norm"]]) for p in points])
+        if len(points) > 1 and len(groups) == 1:
+            ax.text(-0.3, 0.0, f"the {len(points)} muscles' points coincide\n(normalized units)",
+                    fontsize=7, color="0.3")
+        ax.legend(loc="lower left", ncol=3, fontsize=6.5, handlelength=1.2, columnspacing=0.8,
+                  bbox_to_anchor=(0.0, 0.13))
         panel_label(ax, "(c) force-velocity from quick releases")
 
         ax = axs[1, 1]
@@ -317,7 +369,7 @@ def plot_isotonic(result: ExperimentResult, muscle: str | None = None):
         ax.plot([1, 1.45], [s["lengthening_threshold_pct"]] * 2, color="C3", ls="--", lw=1.2)
         ax.text(0.02, s["shortening_threshold_pct"] * 1.4, "required: 1 % (shortening)", color="C3", fontsize=7.5)
         ax.text(1.02, s["lengthening_threshold_pct"] * 1.4, "2 % (lengthening)", color="C3", fontsize=7.5)
-        ax.set(xlabel=r"load / $F_{max}$ [1]", ylabel=r"|load $-$ analytic| [% of $F_{max}$] (floor 1e-10)",
+        ax.set(xlabel=r"load [$F_{max}$]", ylabel=r"|load $-$ analytic| [% of $F_{max}$] (floor 1e-10)",
                ylim=(1e-10, 30))
         ax.legend(loc="lower left", ncol=4)
         panel_label(ax, "(d) deviation from the force-velocity relation")
@@ -348,11 +400,13 @@ def plot_isokinetic(result: ExperimentResult, muscle: str | None = None):
             if k.size:
                 axs[0].plot(pts["time"][k], pts["force_norm"][k], "o", color=c, mfc="none")
                 axs[1].plot(pts["time"][k], [1.0] * k.size, "o", color=c, mfc="none")
-        axs[0].set(xlabel="time since ramp start [s]", ylabel=r"tendon force / $F_{max}$ [1]")
-        axs[0].legend(title=r"MTU speed [$v_{max} l_{opt}$]", title_fontsize=7.5, ncol=2, loc="upper right")
+        axs[0].set(xlabel="time since ramp start [s]", ylabel=r"tendon force [$F_{max}$]")
+        # one legend for the three panels' colours, below them (the ramps fill panel (a))
+        fig.legend(*axs[0].get_legend_handles_labels(), title=r"MTU speed [$v_{max} l_{opt}$]",
+                   title_fontsize=7.5, ncol=len(speeds), loc="outside lower center")
         panel_label(axs[0], f"(a) {name}: force during ramps")
         axs[1].axhline(1.0, color="0.5", lw=0.8, ls=":")
-        axs[1].set(xlabel="time since ramp start [s]", ylabel=r"fibre length $l_{CE}/l_{opt}$ [1]")
+        axs[1].set(xlabel="time since ramp start [s]", ylabel=r"fibre length $l_{CE}$ [$l_{opt}$]")
         panel_label(axs[1], f"(b) {name}: fibre length (o: passes $l_{{opt}}$)")
         ax = axs[2]
         v = np.linspace(-1.0, 1.0, 400)
@@ -361,7 +415,7 @@ def plot_isokinetic(result: ExperimentResult, muscle: str | None = None):
             p = result.select("points", muscle=nm)
             ax.plot(p["v_norm"], p["force_norm"], MARKERS[i % len(MARKERS)], color=muscle_color(nm, i),
                     mfc="none", label=nm)
-        ax.set(xlabel=r"fibre velocity $v_{CE}/(v_{max} l_{opt})$ [1]", ylabel=r"tendon force / $F_{max}$ [1]",
+        ax.set(xlabel=r"fibre velocity $v_{CE}$ [$v_{max} l_{opt}$]", ylabel=r"tendon force [$F_{max}$]",
                xlim=(-1.0, 1.0), ylim=(0, 1.7))
         ax.legend(loc="center left", title=r"at $l_{CE} = l_{opt}$:", title_fontsize=7.5)
         panel_label(ax, "(c) force vs fibre velocity")
@@ -401,28 +455,36 @@ def plot_stimulus(result: ExperimentResult, muscle: str | None = None):
                     f"half relaxation {row['force_half_relaxation_s'] * 1e3:.1f} ms")
         ax.text(0.98, 0.97, text, transform=ax.transAxes, ha="right", va="top", fontsize=7.2,
                 bbox={"boxstyle": "round", "fc": "white", "ec": "0.8"})
-        ax.set(xlabel="time since excitation onset [ms]", ylabel="[1]", ylim=(-0.03, 1.32))
+        rest = float(tr["force_norm"][np.searchsorted(tr["time"], 0.0)])
+        ax.annotate(f"resting force\n{rest:.2f} F_max (the\ntendon's passive\ntension)",
+                    (t_ms[-1], rest), xytext=(0.98, 0.1), textcoords="axes fraction", ha="right",
+                    fontsize=7.2, arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 0.8})
+        ax.set(xlabel="time since excitation onset [ms]", ylabel=r"u, a [0-1]; tendon force [$F_{max}$]",
+               ylim=(-0.03, 1.32))
         if result.name == "twitch":
             for a_ in (ax, ax2):
                 a_.set_xlim(-10, min(150.0, float(t_ms.max())))
-        ax.legend(loc="center right" if result.name == "twitch" else "center")
+        if result.name == "twitch":
+            ax.legend(loc="center right")
+        else:  # during the stimulus, above the lines at zero and below the plateau
+            ax.legend(loc="lower center", bbox_to_anchor=(0.5, 0.1))
         panel_label(ax, f"(a) {name}: {result.name}")
         for i, nm in enumerate(result.muscles):
             p = result.select("traces", muscle=nm)
             base = float(p["force_norm"][np.searchsorted(p["time"], 0.0)])
             rise = max(float(p["force_norm"].max()) - base, 1e-12)
             ax2.plot(p["time"] * 1e3, (p["force_norm"] - base) / rise, color=muscle_color(nm, i),
-                     label=f"{nm} (+{rise:.2f} F_max)")
+                     label=f"{nm}: +{rise:.2f}")
         p = result.select("traces", muscle=result.muscles[0])
         ax2.plot(p["time"] * 1e3, p["a"] / max(float(p["a"].max()), 1e-12), color="k", ls=":", lw=1.0,
                  label=f"activation / peak (tau = {tau:g} ms)")
         ax2.set(xlabel="time since excitation onset [ms]",
-                ylabel="(force - resting force) / its peak [1]", ylim=(-0.03, 1.12))
-        if result.name == "twitch":
-            ax2.legend(loc="center right")
-        else:
-            ax2.legend(loc="center", bbox_to_anchor=(0.55, 0.45))
-        panel_label(ax2, "(b) all muscles: active force, normalized")
+                ylabel="force above rest [its peak rise]", ylim=(-0.03, 1.12))
+        # beside the axes: the curves fill the panel; the title says what the numbers are
+        ax2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                   title="peak rise of the\ntendon force above\nits resting value\n[F_max]",
+                   title_fontsize=7.2, alignment="left")
+        panel_label(ax2, "(b) all muscles: force rise, each scaled to its peak")
     return fig
 
 

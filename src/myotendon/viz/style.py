@@ -116,6 +116,14 @@ def save_figure(fig, path: str | os.PathLike[str], *, dpi: int = DPI) -> Path:
 # --- checks every figure passes (used by the tests) -------------------------------------------
 
 
+def _every_axes(fig) -> list:
+    """The figure's axes and their insets."""
+    out = []
+    for ax in fig.axes:
+        out += [ax, *ax.child_axes]
+    return out
+
+
 def legend_overlaps(fig, *, samples: int = 400) -> list[str]:
     """Which legends cover data: for each legend inside an axes, the artists (lines, markers)
     with a drawn point inside the legend's box; ``[]`` when every legend is clear.
@@ -125,7 +133,7 @@ def legend_overlaps(fig, *, samples: int = 400) -> list[str]:
     """
     fig.canvas.draw()
     found = []
-    for ax in fig.axes:
+    for ax in _every_axes(fig):
         legend = ax.get_legend()
         if legend is None:
             continue
@@ -155,7 +163,7 @@ def unlabelled_axes(fig) -> list[str]:
     import re
 
     bad = []
-    for ax in fig.axes:
+    for ax in _every_axes(fig):
         if not ax.get_lines() and not ax.collections and not ax.patches:
             continue
         label = " ".join(ax.get_ylabel().split())
