@@ -24,7 +24,7 @@ from myotendon.cli.policy import command
 
 __all__ = ["experiment"]
 
-NAMES = ("isometric", "isotonic", "isokinetic", "twitch", "tetanus")
+NAMES = ("isometric", "isotonic", "isokinetic", "twitch", "tetanus", "energy")
 
 # columns of the printed table per experiment (keys of summary["per_muscle"][name])
 _PRINT_KEYS = {
@@ -35,6 +35,8 @@ _PRINT_KEYS = {
                "force_time_to_peak_s", "force_half_relaxation_s"],
     "tetanus": ["a_rise_63_s", "tau_s", "a_fall_37_s", "tau_deact_s", "force_rise_10_90_s",
                 "force_fall_90_10_s"],
+    "energy": ["mass_kg", "wang2012_total_isometric_W", "bhargava2004_total_isometric_W",
+               "umberger2010_total_isometric_W", "bhargava2004_total_fastest_shortening_W"],
 }
 
 # the options each experiment takes, beyond --muscle/--dt/--formulation
@@ -44,6 +46,7 @@ _EXPERIMENT_OPTIONS = {
     "isokinetic": {"speeds"},
     "twitch": {"pulse"},
     "tetanus": {"stimulus"},
+    "energy": set(),
 }
 
 
@@ -77,7 +80,7 @@ def _summary_rows(result) -> tuple[list[str], list[list[Any]]]:
 @out_options
 def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, speeds, pulse, stimulus,
                dt, plot_muscle, formulation: str, out: Path, overwrite: bool) -> None:
-    """Run one classic experiment: isometric, isotonic, isokinetic, twitch or tetanus.
+    """Run one experiment: isometric, isotonic, isokinetic, twitch, tetanus or energy.
 
     \b
     isometric   force-length sweep at several activations (vs a f_L + f_PE)
@@ -85,6 +88,7 @@ def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, 
     isokinetic  constant-speed MTU ramps, shortening and lengthening
     twitch      a short excitation pulse: activation and force time courses
     tetanus     sustained excitation: rise and relaxation times vs tau
+    energy      metabolic heat and work rates vs fibre velocity (Wang, Bhargava, Umberger)
 
     Writes NAME_<table>.csv (units in NAME_<table>.json), NAME.png and NAME_summary.json
     into --out and prints the per-muscle figures.
@@ -105,6 +109,9 @@ def experiment(name: str, muscle_spec: str | None, activations, lengths, loads, 
     if plot_muscle is not None:
         plot_muscle = resolve_muscle_name(plot_muscle, ms.names, "'--plot-muscle'")
     options: dict[str, Any] = dict(given, formulation=formulation)
+    if dt is not None and name == "energy":
+        raise click.UsageError("--dt does not apply to the energy experiment (it evaluates rates at states, "
+                               "simulating nothing)")
     if dt is not None:
         options["dt"] = dt
     check_out(out, files(name), overwrite)
