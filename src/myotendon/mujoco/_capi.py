@@ -35,7 +35,7 @@ import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["LIBRARY", "mj_step", "mj_step1", "mj_step2"]
+__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_step", "mj_step1", "mj_step2"]
 
 
 def _library() -> Path:
@@ -61,3 +61,11 @@ mj_step1 = types.ExternalFunction("mj_step1", _SIG)
 """``void mj_step1(const mjModel* m, mjData* d)``: position and velocity stages (before ctrl)."""
 mj_step2 = types.ExternalFunction("mj_step2", _SIG)
 """``void mj_step2(const mjModel* m, mjData* d)``: actuation, acceleration and integration."""
+
+mj_fullM = types.ExternalFunction("mj_fullM", types.void(types.uintp, types.uintp, types.uintp))
+"""``void mj_fullM(const mjModel* m, const mjData* d, mjtNum* dst)``: the dense inertia matrix
+(``nv x nv``, row-major) into ``dst`` (pass ``array.ctypes.data``)."""
+mj_jacSite = types.ExternalFunction(
+    "mj_jacSite", types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.int32))
+"""``void mj_jacSite(const mjModel* m, const mjData* d, mjtNum* jacp, mjtNum* jacr, int site)``:
+the ``3 x nv`` translation Jacobian of a site into ``jacp`` (``jacr`` may be 0)."""

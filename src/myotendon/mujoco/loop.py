@@ -105,6 +105,8 @@ def record_row(rec, paths, engine, state, row, k):
         rec.l_ce[row, i] = state.l_ce[i]
         rec.v_ce[row, i] = state.v_ce[i]
         rec.l_mtu[row, i] = state.l_mtu[i]
+    for j in range(rec.userdata.shape[1]):
+        rec.userdata[row, j] = engine.userdata[j]
     record_paths(paths, engine, rec, row)
 
 

@@ -178,7 +178,8 @@ class Simulator:
         self.engine = Engine(
             m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
             d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
-            m.dof_damping, d.warning.number, d.warning.number.copy())
+            m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
+            d.qfrc_bias, d.qfrc_passive)
         self.paths = model.paths_kind()
         p = model.muscles.packed
         self.spec = SPECS[method]
@@ -444,7 +445,7 @@ class Simulator:
                         np.empty((n_rec, m.nv)), np.empty((n_rec, n)),
                         np.empty((arm_rows, n, m.nv)), np.empty((n_rec, n)),
                         np.empty((n_rec, n)), np.empty((n_rec, n)), np.empty((n_rec, n)),
-                        np.empty((n_rec, n)))
+                        np.empty((n_rec, n)), np.empty((n_rec, m.nuserdata)))
 
     def _chunk(self, n_steps: int, progress: bool) -> int:
         src = self._source

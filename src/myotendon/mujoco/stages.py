@@ -87,7 +87,11 @@ QMAX = 1e10
 
 
 class Engine(NamedTuple):
-    """MuJoCo, as the compiled loop sees it: the raw pointers and NumPy views on its memory."""
+    """MuJoCo, as the compiled loop sees it: the raw pointers and NumPy views on its memory.
+
+    ``userdata`` (MuJoCo's ``mjData.userdata``, ``nuserdata`` long) is where applied-force kinds
+    with a state keep it (a ground's stick/slide states and solved forces): MuJoCo's integration
+    state includes it, so snapshots carry it, controllers can read it, and it is recorded."""
 
     m_ptr: int
     d_ptr: int
@@ -104,6 +108,10 @@ class Engine(NamedTuple):
     dof_damping: NDArray[np.float64]
     warning: NDArray[np.int32]
     warning_base: NDArray[np.int32]
+    site_xpos: NDArray[np.float64]
+    userdata: NDArray[np.float64]
+    qfrc_bias: NDArray[np.float64]
+    qfrc_passive: NDArray[np.float64]
 
 
 class MuscleModel(NamedTuple):
@@ -130,7 +138,8 @@ class MuscleState(NamedTuple):
 
 class Recorder(NamedTuple):
     """Record arrays, one row per recorded step (``step[r]`` its global index); ``arm`` with 0
-    rows records no moment arms."""
+    rows records no moment arms; ``userdata`` is MuJoCo's ``mjData.userdata`` (the state of
+    applied-force kinds that keep one there, :class:`Engine`)."""
 
     every: int
     step: NDArray[np.int64]
@@ -143,6 +152,7 @@ class Recorder(NamedTuple):
     l_ce: NDArray[np.float64]
     v_ce: NDArray[np.float64]
     l_mtu: NDArray[np.float64]
+    userdata: NDArray[np.float64]
 
 
 # --- the seams ------------------------------------------------------------------------------------
@@ -461,7 +471,11 @@ def _soft_limits(forces, engine, k):
                                      forces.lower[j], forces.upper[j], forces.stiffness[j],
                                      forces.w_max[j])
         engine.qfrc_applied[dof] += spring
-        engine.dof_damping[dof] = forces.damping[j] + damping
+        # mj_step1's passive stage already applied -dof_damping qvel with the last step's
+        # damping; mj_step2's implicit solve uses the one set here: make the force match it
+        new_damping = forces.damping[j] + damping
+        engine.qfrc_applied[dof] -= (new_damping - engine.dof_damping[dof]) * engine.qvel[dof]
+        engine.dof_damping[dof] = new_damping
 
 
 class ForcePair(NamedTuple):
