@@ -67,7 +67,7 @@ from myotendon.mujoco.stages import (
 )
 from myotendon.simulate import CHUNK_ELEMENTS, InputSignal, check_excitation, progress_bar
 
-__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind"]
+__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind", "engine_for"]
 
 LOOPS = ("compiled", "python")
 """Time loops: ``"compiled"`` (Numba, no Python per step) and ``"python"`` (the reference)."""
@@ -175,11 +175,7 @@ class Simulator:
         self.dt = float(m.opt.timestep)
         self.m, self.d = m, mujoco.MjData(m)
         d = self.d
-        self.engine = Engine(
-            m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
-            d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
-            m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
-            d.qfrc_bias, d.qfrc_passive)
+        self.engine = engine_for(m, d)
         self.paths = model.paths_kind()
         p = model.muscles.packed
         self.spec = SPECS[method]
@@ -570,6 +566,16 @@ class Simulator:
 
 ARM_BYTES_MAX = 2 << 30
 """Largest moment-arm record (bytes) a run allocates before asking for ``every``."""
+
+
+def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
+    """The :class:`~myotendon.mujoco.stages.Engine` of a MuJoCo model and its data: their
+    pointers and NumPy views on their memory (valid while both live)."""
+    return Engine(
+        m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
+        d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
+        m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
+        d.qfrc_bias, d.qfrc_passive)
 
 
 def _initial(name: str, value: ArrayLike | None, default: NDArray, size: int) -> NDArray:

@@ -1,0 +1,129 @@
+"""Geyer's ground as applied forces, solved implicitly (issue #15): a dropped block settles at
+the analytic sink, sticking turns into sliding at the friction limit, sliding friction is
+mu_slide times the load, a sliding block sticks again, and MuJoCo's step reproduces the solve."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from myotendon.errors import ParameterError
+from myotendon.mujoco.ground import (
+    SLIDE,
+    STICK,
+    U_FX,
+    U_FZ,
+    U_STATE,
+    U_STRIDE,
+    apply_forces_now,
+    geyer_ground,
+    ground_params,
+    site_pushes,
+)
+from myotendon.mujoco.simulator import engine_for
+from myotendon.mujoco.stages import force_list
+
+MASS, G = 60.0, 9.81
+WEIGHT = MASS * G
+K_Z = 78480.0  # the walker's: 80 kg g / 1 cm
+POINTS = ["p0", "p1", "p2", "p3"]
+
+BLOCK = f"""<mujoco><option timestep="0.001" integrator="Euler" gravity="0 0 -{G}">
+<flag contact="disable" constraint="disable"/></option><size nuserdata="16"/>
+<worldbody><body name="block">
+<joint name="x" type="slide" axis="1 0 0"/><joint name="z" type="slide" axis="0 0 1"/>
+<joint name="pitch" type="hinge" axis="0 1 0"/>
+<inertial pos="0 0 0" mass="{MASS}" diaginertia="5 5 5"/>
+<site name="p0" pos="-0.3 0 -0.1"/><site name="p1" pos="-0.1 0 -0.1"/>
+<site name="p2" pos="0.1 0 -0.1"/><site name="p3" pos="0.3 0 -0.1"/>
+</body></worldbody></mujoco>"""
+
+SINK = WEIGHT / 4 / K_Z
+"""Static sink [m] of the block on its four points: each carries a quarter of its weight."""
+
+
+def _block(dt=0.001):
+    m = mujoco.MjModel.from_xml_string(BLOCK)
+    m.opt.timestep = dt
+    return m, mujoco.MjData(m)
+
+
+def _run(m, d, forces, n):
+    engine = engine_for(m, d)
+    rows = []
+    for k in range(n):
+        mujoco.mj_step1(m, d)
+        d.qfrc_applied[:] = 0.0
+        apply_forces_now(forces, engine, k)
+        mujoco.mj_step2(m, d)
+        rows.append((d.qpos.copy(), d.qvel.copy(), d.userdata.copy(), d.qacc.copy()))
+    qpos, qvel, ud, qacc = (np.array(a) for a in zip(*rows))
+    return qpos, qvel, ud, qacc
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.002])
+def test_a_dropped_block_settles_at_the_analytic_sink(dt):
+    m, d = _block(dt)
+    ground = geyer_ground(m, POINTS, ground_params(K_Z), dt)
+    d.qpos[1], d.qvel[1] = 0.1, -0.5  # points at the ground, falling at 0.5 m/s
+    qpos, qvel, ud, _ = _run(m, d, ground, round(3.0 / dt))
+    sink = 0.1 - qpos[-1, 1]
+    assert sink == pytest.approx(SINK, rel=1e-6)  # 1.875 mm
+    fz = ud[:, U_FZ::U_STRIDE]
+    np.testing.assert_allclose(fz[-1], WEIGHT / 4, rtol=1e-6)
+    assert np.all(fz >= 0.0) and np.all(np.isfinite(qpos))
+    # the impact: a few body weights, no bounce off the ground (the damper holds it)
+    peak = fz.sum(axis=1).max() / WEIGHT
+    assert 3.0 < peak < 15.0
+    assert np.all(qpos[:, 1] < 0.1 + 1e-9)
+
+
+def test_sticking_turns_into_sliding_at_the_friction_limit_and_back():
+    m, d = _block()
+    ground = geyer_ground(m, POINTS, ground_params(K_Z), 0.001)
+    d.qpos[1] = 0.1 - SINK
+    # a push on the block that grows by 1 % of its weight every 20 ms
+    ramp = [("p1", 0.1 + 0.02 * i, 10.0, (WEIGHT / 100, 0.0, 0.0)) for i in range(100)]
+    qpos, qvel, ud, _ = _run(m, d, force_list(site_pushes(m, 0.001, ramp), ground), 2200)
+    state = ud[:, U_STATE::U_STRIDE]
+    slide = int(np.argmax((state == SLIDE).any(axis=1)))
+    assert slide > 0 and np.all(state[:slide] == STICK)
+    push = sum(WEIGHT / 100 for i in range(100) if round((0.1 + 0.02 * i) / 0.001) <= slide)
+    assert push / WEIGHT == pytest.approx(0.9, abs=0.011)  # mu_stick, to one ramp step
+    # sliding: friction is mu_slide times the load, against the motion
+    fx, fz = ud[-1, U_FX::U_STRIDE].sum(), ud[-1, U_FZ::U_STRIDE].sum()
+    assert np.all(state[-1] == SLIDE) and fx / fz == pytest.approx(-0.8, rel=1e-9)
+    acc = (qvel[-1, 0] - qvel[-101, 0]) / 0.1
+    assert acc == pytest.approx((1.0 - 0.8) * G, rel=1e-3)  # the whole ramp (1 W) is on
+
+
+def test_a_sliding_block_stops_and_sticks_again():
+    m, d = _block()
+    ground = geyer_ground(m, POINTS, ground_params(K_Z), 0.001)
+    d.qpos[1], d.qvel[0] = 0.1 - SINK, 0.5
+    qpos, qvel, ud, _ = _run(m, d, ground, 400)
+    state = ud[:, U_STATE::U_STRIDE]
+    assert np.any(state == SLIDE)  # a foot landing at 0.5 m/s slides first
+    assert np.all(state[-1] == STICK) and abs(qvel[-1, 0]) < 0.01
+    # it slid about v^2 / (2 mu g): 16 mm
+    assert qpos[-1, 0] == pytest.approx(0.5**2 / (2 * 0.8 * G), rel=0.25)
+
+
+def test_mujocos_step_reproduces_the_implicit_solve():
+    m, d = _block()
+    ground = geyer_ground(m, POINTS, ground_params(K_Z), 0.001)
+    d.qpos[1], d.qvel[1], d.qvel[2] = 0.1, -0.5, 1.0
+    _, _, _, qacc = _run(m, d, ground, 50)
+    np.testing.assert_allclose(qacc[-1], ground.acc, rtol=1e-9, atol=1e-9)
+
+
+def test_the_ground_refuses_a_model_it_cannot_solve_and_bad_constants():
+    m = mujoco.MjModel.from_xml_string(BLOCK.replace('<flag contact="disable" '
+                                                     'constraint="disable"/>', ""))
+    with pytest.raises(ParameterError, match="constraints"):
+        geyer_ground(m, POINTS, ground_params(K_Z), 0.001)
+    with pytest.raises(ParameterError, match="no site 'heel'"):
+        geyer_ground(_block()[0], ["heel"], ground_params(K_Z), 0.001)
+    with pytest.raises(ParameterError, match="ground v_z must be finite and > 0"):
+        ground_params(K_Z, v_z=0.0)
