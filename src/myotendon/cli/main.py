@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "experiment": ("myotendon.cli.experiment", "experiment"),
     "simulate": ("myotendon.cli.simulate", "simulate"),
     "run": ("myotendon.cli.run", "run"),
+    "walk": ("myotendon.walker.cli", "walk"),
     "demo": ("myotendon.cli.demo", "demo"),
 }
 """Subcommand name -> (module, attribute), in the order ``--help`` lists them."""

@@ -73,7 +73,7 @@ from myotendon.mujoco.stages import (
 )
 from myotendon.simulate import CHUNK_ELEMENTS, InputSignal, check_excitation, progress_bar
 
-__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind"]
+__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind", "engine_for"]
 
 LOOPS = ("compiled", "python")
 """Time loops: ``"compiled"`` (Numba, no Python per step) and ``"python"`` (the reference)."""
@@ -189,10 +189,7 @@ class Simulator:
         self.dt = float(m.opt.timestep)
         self.m, self.d = m, mujoco.MjData(m)
         d = self.d
-        self.engine = Engine(
-            m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
-            d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
-            m.dof_damping, d.warning.number, d.warning.number.copy())
+        self.engine = engine_for(m, d)
         self.paths = model.paths_kind()
         p = model.muscles.packed
         self.spec = SPECS[method]
@@ -497,7 +494,7 @@ class Simulator:
                         np.empty((n_rec, m.nv)), np.empty((n_rec, n)),
                         np.empty((arm_rows, n, m.nv)), np.empty((n_rec, n)),
                         np.empty((n_rec, n)), np.empty((n_rec, n)), np.empty((n_rec, n)),
-                        np.empty((n_rec, n)))
+                        np.empty((n_rec, n)), np.empty((n_rec, m.nuserdata)))
 
     def _chunk(self, n_steps: int, progress: bool) -> int:
         src = self._source
@@ -628,6 +625,16 @@ class Simulator:
 
 ARM_BYTES_MAX = 2 << 30
 """Largest moment-arm record (bytes) a run allocates before asking for ``every``."""
+
+
+def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
+    """The :class:`~myotendon.mujoco.stages.Engine` of a MuJoCo model and its data: their
+    pointers and NumPy views on their memory (valid while both live)."""
+    return Engine(
+        m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
+        d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
+        m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
+        d.qfrc_bias, d.qfrc_passive)
 
 
 def _initial(name: str, value: ArrayLike | None, default: NDArray, size: int) -> NDArray:
