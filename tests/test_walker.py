@@ -22,7 +22,7 @@ from myotendon.mujoco.stages import TERMINATED, apply_tension
 from myotendon.walker.build import OUT_ADR
 from myotendon.walker import WalkerModel, walk
 from myotendon.walker.build import layout, walker_simulator
-from myotendon.walker.gait import touchdowns
+from myotendon.walker.gait import limit_torques, muscle_power, touchdowns
 from myotendon.walker.model import (
     ANGLE_MAP,
     LEGS,
@@ -296,8 +296,14 @@ def test_a_push_that_throws_it_over_ends_the_walk_with_the_condition_named():
     assert np.all(np.isfinite(res.qpos)) and np.all(np.isfinite(res.grf))
 
 
-def test_stance_is_clean_the_double_support_flag_toggles_once_per_step():
-    res = walk(8.0, record_every=0.001)
+@pytest.fixture(scope="module")
+def walk8():
+    """8 s of the 2006 gains at 1 ms, every step recorded, Wang 2012 metered."""
+    return walk(8.0, record_every=0.001, figures=False)
+
+
+def test_stance_is_clean_the_double_support_flag_toggles_once_per_step(walk8):
+    res = walk8
     assert res.success and not res.fell
     for leg in range(2):
         td = touchdowns(res.leg_contact(leg))
@@ -305,6 +311,64 @@ def test_stance_is_clean_the_double_support_flag_toggles_once_per_step():
         # once per stride each: the leg touches down once, and is the trailing leg once
         assert abs(len(ds_on) - len(td)) <= 1
         assert len(td) >= 6
+
+
+# --- energy and the metrics an optimiser reads -------------------------------------------------
+
+
+def test_the_loop_meters_what_the_recorded_states_cost(walk8):
+    # the meter integrates, in the loop, the rates of the very states a row records: the
+    # trapezoid of the rates computed after the fact over every step equals it
+    res = walk8
+    rates = muscle_power(res)["total"]
+    t = res.t
+    after = np.concatenate([np.zeros((1, 14)), np.cumsum(
+        0.5 * np.diff(t)[:, None] * (rates[1:] + rates[:-1]), axis=0)])
+    np.testing.assert_allclose(res.muscle_energy, after, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(res.energy.muscle_energy, res.muscle_energy[-1], rtol=1e-12)
+    assert res.energy.model == "wang2012" and res.energy.basal == pytest.approx(1.51 * 80.0)
+
+
+def test_cost_of_transport_is_the_gross_power_over_the_speed_of_the_steady_strides(walk8):
+    m = walk8.metrics
+    assert m["strides"] >= 2
+    assert m["cost_of_transport"] == pytest.approx(m["metabolic_power"] / m["speed"], rel=1e-12)
+    # gross: the basal rate (1.51 W/kg) is in it, and the muscles add to it
+    assert m["metabolic_power"] > 1.51 * 1.5
+    # the whole run includes Geyer's start; its energy and distance are the metered ones
+    e = walk8.energy.total_energy
+    assert m["cost_of_transport_run"] == pytest.approx(e / (80.0 * m["distance"]), rel=1e-12)
+    assert walk8.metric("cost_of_transport") == m["cost_of_transport"]
+    with pytest.raises(KeyError, match="no metric"):
+        walk8.metric("cot")
+
+
+def test_the_metabolic_model_is_selectable_and_metering_does_not_change_the_walk(walk8):
+    plain = walk(0.3, energy=None, figures=False)
+    np.testing.assert_array_equal(plain.qpos, walk8.qpos[:len(plain.qpos)])
+    assert plain.energy is None and math.isnan(plain.metric("cost_of_transport_run"))
+    assert len(plain.muscle_energy) == 0 and walk8.meta["energy"] == "wang2012"
+    sim = walker_simulator(energy="bhargava2004")
+    assert type(sim.energy_model).__name__ == "Bhargava2004"
+    # the walker's muscles take Wang's slow-twitch fractions by name, legs alike
+    slow = dict(zip(sim.model.names, sim.energy_params.slow_twitch))
+    assert slow["SOL_l"] == slow["SOL_r"] == 0.81 and slow["HAM_r"] == 0.44
+
+
+def test_soft_limit_torques_push_back_into_the_range(walker):
+    q = walker.start_qpos()
+    n = walker.mj_model.nv
+    qpos, qvel = np.tile(q, (3, 1)), np.zeros((3, n))
+    knee_q, knee_v = walker.joint("knee", "l")
+    ankle_q, _ = walker.joint("ankle", "r")
+    qpos[1, knee_q] = q_from_geyer("knee", np.radians(178.0))      # past 175 deg by 3 deg
+    qpos[2, ankle_q] = q_from_geyer("ankle", np.radians(65.0))     # below 70 deg by 5 deg
+    tau = limit_torques(walker, qpos, qvel)
+    assert np.all(tau[0] == 0.0)
+    assert tau[1, 0, 1] == pytest.approx(-0.3 * 3.0)                # 0.3 N m/deg, back down
+    assert tau[2, 1, 0] == pytest.approx(0.3 * 5.0)                 # back up
+    qvel[1, knee_v] = -np.radians(2.0) / ANGLE_MAP["knee"].sign       # phi23 falls at 2 deg/s
+    assert limit_torques(walker, qpos, qvel)[1, 0, 1] == 0.0        # relaxing faster than w_max
 
 
 @pytest.mark.parametrize("gains", ["2006", "paper"])
@@ -320,8 +384,9 @@ def test_walk_cli_writes_the_tables_and_figures(tmp_path):
                                   "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert "walking speed" in r.output and "t = " in r.output
+    assert "cost of transport" in r.output and "wang2012" in r.output
     for name in ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.png",
-                 "gait_angles.png", "gait_activations.png"):
+                 "gait_angles.png", "gait_activations.png", "gait_metabolic.png"):
         assert (out / name).exists(), name
     r = CliRunner().invoke(main, ["walk", "--push", "50,1"])
     assert r.exit_code == 2 and "FORCE,START,DURATION" in r.output

@@ -108,6 +108,10 @@ def record_row(rec, paths, engine, state, row, k):
         rec.l_mtu[row, i] = state.l_mtu[i]
     for j in range(rec.userdata.shape[1]):
         rec.userdata[row, j] = engine.userdata[j]
+    if rec.energy.shape[0] > 0 and state.energy.shape[0] > 0:
+        total = state.energy.shape[0] - 1
+        for i in range(rec.energy.shape[1]):
+            rec.energy[row, i] = state.energy[total, i]
     record_paths(paths, engine, rec, row)
 
 

@@ -494,7 +494,8 @@ class Simulator:
                         np.empty((n_rec, m.nv)), np.empty((n_rec, n)),
                         np.empty((arm_rows, n, m.nv)), np.empty((n_rec, n)),
                         np.empty((n_rec, n)), np.empty((n_rec, n)), np.empty((n_rec, n)),
-                        np.empty((n_rec, n)), np.empty((n_rec, m.nuserdata)))
+                        np.empty((n_rec, n)), np.empty((n_rec, m.nuserdata)),
+                        np.zeros((n_rec if self.energy_model is not None else 0, n)))
 
     def _chunk(self, n_steps: int, progress: bool) -> int:
         src = self._source

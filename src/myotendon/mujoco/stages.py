@@ -149,7 +149,9 @@ class MuscleState(NamedTuple):
 class Recorder(NamedTuple):
     """Record arrays, one row per recorded step (``step[r]`` its global index); ``arm`` with 0
     rows records no moment arms; ``userdata`` is MuJoCo's ``mjData.userdata`` (the state of
-    applied-force kinds that keep one there, :class:`Engine`)."""
+    applied-force kinds that keep one there, :class:`Engine`); ``energy`` each muscle's metered
+    energy [J] since the start (the meter's total row; 0 rows without an energy meter), so the
+    energy of any stretch of the run is the difference of two rows."""
 
     every: int
     step: NDArray[np.int64]
@@ -163,6 +165,7 @@ class Recorder(NamedTuple):
     v_ce: NDArray[np.float64]
     l_mtu: NDArray[np.float64]
     userdata: NDArray[np.float64]
+    energy: NDArray[np.float64]
 
 
 # --- the seams ------------------------------------------------------------------------------------

@@ -24,7 +24,8 @@ GAINS is a shipped set (2006: H. Geyer's control script; paper: the published va
 TOML gain file: a [gains] table, optionally with  base = "2006"  to change only some gains.
 A fall ends the walk (exit status 0, the condition is reported); writes into DIR:
 walk.csv (+ walk.json, units and settings), walk.sto, metrics.json, gait_grf.png,
-gait_angles.png, gait_activations.png and walk.gif.
+gait_angles.png, gait_activations.png, gait_metabolic.png and walk.gif. The gross metabolic
+cost of transport is metered in the loop (--energy, Wang 2012 by default).
 """
 
 
@@ -61,9 +62,13 @@ def _push(text: str) -> tuple[float, float, float]:
               help="Write the gait figures.")
 @click.option("--gif/--no-gif", default=True, show_default=True,
               help="Write the stick-figure animation.")
+@click.option("--energy", type=click.Choice(["wang2012", "bhargava2004", "umberger2010", "none"]),
+              default="wang2012", show_default=True,
+              help="Metabolic model metered in the loop (none: no cost of transport).")
 @click.option("--loop", type=click.Choice(["compiled", "python"]), default="compiled",
               show_default=True, help="Time loop (python: the slow reference).")
-def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures, gif, loop):
+def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures, gif, energy,
+         loop):
     """Walk the Geyer & Herr 2010 reflex biped and report its gait."""
     from myotendon.errors import MyotendonError
     from myotendon.walker.run import describe
@@ -73,7 +78,8 @@ def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures,
     try:
         res = run_walk(duration, gains=gains, ground=ground, dt=dt, speed=speed,
                        pushes=parsed, record_every=record_every, loop=loop,
-                       progress=duration >= 30, out=out, figures=figures, animation=gif)
+                       progress=duration >= 30, out=out, figures=figures, animation=gif,
+                       energy=None if energy == "none" else energy)
     except MyotendonError as e:
         raise click.ClickException(str(e)) from None
     click.echo(describe(res))

@@ -23,10 +23,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from myotendon.files import atomic_path
-from myotendon.walker.gait import BW, WalkResult, cycle, liftoffs, strides
+from myotendon.walker.gait import BW, HUMAN_COT, WalkResult, cycle, liftoffs, muscle_power, strides
 from myotendon.walker.model import LEGS, MUSCLES
 
-__all__ = ["animate_walk", "plot_activations", "plot_angles", "plot_grf", "save_gait_figures"]
+__all__ = ["animate_walk", "plot_activations", "plot_angles", "plot_grf", "plot_metabolic",
+           "save_gait_figures"]
 
 PCT = np.linspace(0.0, 100.0, 101)
 
@@ -134,6 +135,37 @@ def plot_activations(res: WalkResult) -> Figure:
     return fig
 
 
+def plot_metabolic(res: WalkResult) -> Figure:
+    """Each left-leg muscle's metabolic power [W] over the gait cycle (its total rate by the
+    walk's energy model, from the recorded states), with the walk's gross cost of transport
+    beside the human one."""
+    fig = _figure(4, 2, height=1.9)
+    rates = muscle_power(res)
+    idx = [res.names.index(f"{m}_{LEGS[0]}") for m in MUSCLES]
+    power = cycle(res, rates["total"][:, idx])
+    n = len(power)
+    model = res.meta.get("energy") or "wang2012"
+    for j, muscle in enumerate(MUSCLES):
+        ax = fig.axes[j]
+        if n:
+            _band(ax, power[:, :, j], "C4")
+            ax.set_ylim(bottom=0.0)
+        _finish(ax, res, "power [W]", muscle, n)
+    ax = fig.axes[-1]
+    ax.axis("off")
+    m = res.metrics
+    cot = m.get("cost_of_transport")
+    lines = [_subtitle(res, n).replace(": ", ":\n"), f"metabolic model: {model}"]
+    if cot is not None and np.isfinite(cot):
+        lines.append(f"gross cost of transport {cot:.2f} J/(kg m)\n(humans about "
+                     f"{HUMAN_COT[0]:g}-{HUMAN_COT[1]:g} near 1.3 m/s)")
+        lines.append(f"gross metabolic power {m['metabolic_power']:.2f} W/kg (basal included)")
+    ax.text(0.02, 0.5, "\n".join(lines), fontsize=8, va="center")
+    for ax in fig.axes[-3:-1]:
+        ax.set_xlabel("gait cycle [%]")
+    return fig
+
+
 def _segments(res: WalkResult, r: int) -> list[np.ndarray]:
     """Line strips (x, z) of the stick figure at row ``r``: trunk, and per leg
     hip-knee-ankle-heel-ball-ankle."""
@@ -192,7 +224,7 @@ def animate_walk(res: WalkResult, path: str | os.PathLike[str], *, seconds: floa
 
 
 FIGURES = {"gait_grf.png": plot_grf, "gait_angles.png": plot_angles,
-           "gait_activations.png": plot_activations}
+           "gait_activations.png": plot_activations, "gait_metabolic.png": plot_metabolic}
 """The gait figures and their file names."""
 
 

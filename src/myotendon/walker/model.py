@@ -158,6 +158,16 @@ class WalkerModel:
     def n_muscles(self) -> int:
         return len(self.muscles)
 
+    def metabolic_params(self):
+        """Metabolic parameters of the 14 muscles (:class:`myotendon.energy.MetabolicParams`):
+        each takes the slow-twitch fraction of its muscle's name without the leg's suffix
+        (Wang 2012's table: SOL 0.81, TA 0.70, GAS 0.54, VAS 0.50, HAM 0.44, GLU 0.50, HFL
+        0.50), masses from ``F_max`` and ``l_opt``."""
+        from myotendon.energy import WANG2012_SLOW_TWITCH, MetabolicParams
+
+        slow = {name: WANG2012_SLOW_TWITCH[name.rsplit("_", 1)[0]] for name in self.names}
+        return MetabolicParams.for_muscles(self.muscles, slow_twitch=slow)
+
     def muscle_index(self, muscle: str, leg: str) -> int:
         """Index of ``muscle`` (``"SOL"`` ...) of ``leg`` (``"l"``/``"r"``)."""
         return LEGS.index(leg) * len(MUSCLES) + MUSCLES.index(muscle)

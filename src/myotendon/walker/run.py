@@ -18,13 +18,14 @@ from typing import Any
 import numpy as np
 
 from myotendon.checks import positive
+from myotendon.energy import model_name
 from myotendon.errors import ParameterError
 from myotendon.mujoco.simulator import status_fields
 from myotendon.mujoco.stages import C_CLAMPED
 from myotendon.simulate import n_steps_for
 from myotendon.mtu import forces_array
 from myotendon.walker.build import OUT_ADR, Push, walker_simulator
-from myotendon.walker.gait import WalkResult, from_record
+from myotendon.walker.gait import HUMAN_COT, WalkResult, from_record
 from myotendon.walker.model import WalkerModel
 
 __all__ = ["walk"]
@@ -34,7 +35,7 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
          dt: float = 0.001, speed: float = 1.3, pushes: Sequence[Push] = (),
          record_every: float | None = None, loop: str = "compiled", progress: bool = False,
          out: str | os.PathLike[str] | None = None, figures: bool = True,
-         animation: bool = True) -> WalkResult:
+         animation: bool = True, energy: Any = "wang2012") -> WalkResult:
     """Walk the GH2010 biped from Geyer's start for ``duration`` seconds or until it falls.
 
     Parameters
@@ -59,13 +60,19 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
     out : path, optional
         Folder for ``walk.csv``, ``walk.sto``, ``metrics.json`` and, with ``figures``, the
         gait figures and (with ``animation``) ``walk.gif``.
+    energy : str, energy model kind or None
+        The metabolic model metered in the loop (``"wang2012"``, the default,
+        ``"bhargava2004"``, ``"umberger2010"`` or a kind of :mod:`myotendon.energy`); ``None``
+        meters nothing (no cost of transport).
 
     Returns
     -------
     WalkResult
         With ``metrics`` (walking speed, step length, cadence, stance and double-support
         fractions, distance and time, the fall's condition, trunk lean, peak vertical ground
-        force), the status (``status_name`` ``"terminated"`` for a fall) and the recorded arrays.
+        force, gross metabolic cost of transport and power, effort, soft-limit torques;
+        :data:`~myotendon.walker.gait.METRIC_UNITS`), the status (``status_name``
+        ``"terminated"`` for a fall), the recorded arrays and the metered ``energy``.
     """
     duration = positive("duration", duration)
     dt = positive("dt", dt)
@@ -76,7 +83,7 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
     t0 = time.perf_counter()
     model = WalkerModel()
     sim = walker_simulator(gains, dt=dt, ground=ground, speed=speed, pushes=pushes, loop=loop,
-                           model=model)
+                           model=model, energy=energy)
     n_steps = n_steps_for(duration, sim.dt)
     t_run = time.perf_counter()
     rec = sim.run(n_steps, every=every, moment_arms=False, progress=progress)
@@ -91,10 +98,11 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
     meta = {"model": "Geyer & Herr 2010 walker", "gains": gain_desc, "ground": ground,
             "dt": sim.dt, "duration": n_steps * sim.dt, "speed0": speed,
             "pushes": [list(p) for p in pushes], "record_every": every * sim.dt, "loop": loop,
+            "energy": None if sim.energy_model is None else model_name(sim.energy_model),
             "clamped_excitations": int(sim.counters[C_CLAMPED]), "wall_time_run_s": wall_run,
             "wall_time_s": time.perf_counter() - t0,
             "real_time_factor": (status["t_end"] / wall_run) if wall_run > 0 else math.inf}
-    res = from_record(model, rec, sim.dt, muscles, status, meta, OUT_ADR)
+    res = from_record(model, rec, sim.dt, muscles, status, meta, OUT_ADR, sim.energy_result())
     if out is not None:
         folder = Path(out)
         res.save(folder)
@@ -137,8 +145,12 @@ def describe(res: WalkResult) -> str:
               f"(sd {fmt('trunk_lean_sd', 'deg')})",
               f"peak vertical GRF    {fmt('peak_vertical_grf', 'body weights')} "
               f"(max {fmt('peak_vertical_grf_max', 'body weights')})",
+              f"cost of transport    {fmt('cost_of_transport', 'J/(kg m)')} gross"
+              + (f" ({res.meta['energy']}; humans about {HUMAN_COT[0]:g}-{HUMAN_COT[1]:g} "
+                 f"near 1.3 m/s)" if res.meta.get("energy") else " (no energy metered)"),
+              f"metabolic power      {fmt('metabolic_power', 'W/kg')} gross",
               f"distance, time       {m['distance']:.4g} m in {m['time']:.4g} s"
               + (f"; fell: {m['fall']}" if m.get("fall") else ""),
               f"strides measured     {m['strides']}",
-              f"real time factor     {res.meta['real_time_factor']:.0f}x"]
+              f"real time factor     {res.meta['real_time_factor']:.3g}x"]
     return "\n".join(lines)
