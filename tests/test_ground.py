@@ -114,8 +114,18 @@ def test_mujocos_step_reproduces_the_implicit_solve():
     m, d = _block()
     ground = geyer_ground(m, POINTS, ground_params(K_Z), 0.001)
     d.qpos[1], d.qvel[1], d.qvel[2] = 0.1, -0.5, 1.0
-    _, _, _, qacc = _run(m, d, ground, 50)
+    _, _, ud, qacc = _run(m, d, ground, 50)
     np.testing.assert_allclose(qacc[-1], ground.acc, rtol=1e-9, atol=1e-9)
+    # the small solve (mj_solveM and the low-rank update) is the implicit step's equation:
+    # every point's force is its linearized force at the end of the step, F = e - G h J a
+    h = 0.001
+    for p in range(4):
+        row = ground.pt[p]
+        assert row[0] == 1.0  # in force
+        du_x, du_z = h * ground.jac[p, 0] @ ground.acc, h * ground.jac[p, 2] @ ground.acc
+        fx, fz = ud[-1, U_STRIDE * p + U_FX], ud[-1, U_STRIDE * p + U_FZ]
+        assert fz == pytest.approx(row[4] - row[7] * du_z, rel=1e-9)      # e_z, G_zz
+        assert fx == pytest.approx(row[3] - row[5] * du_x - row[6] * du_z, rel=1e-9, abs=1e-9)
 
 
 def test_the_ground_refuses_a_model_it_cannot_solve_and_bad_constants():

@@ -35,7 +35,7 @@ import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_step", "mj_step1", "mj_step2"]
+__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_step", "mj_step1", "mj_step2"]
 
 
 def _library() -> Path:
@@ -69,3 +69,8 @@ mj_jacSite = types.ExternalFunction(
     "mj_jacSite", types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.int32))
 """``void mj_jacSite(const mjModel* m, const mjData* d, mjtNum* jacp, mjtNum* jacr, int site)``:
 the ``3 x nv`` translation Jacobian of a site into ``jacp`` (``jacr`` may be 0)."""
+mj_solveM = types.ExternalFunction(
+    "mj_solveM", types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.int32))
+"""``void mj_solveM(const mjModel* m, mjData* d, mjtNum* x, const mjtNum* y, int n)``: ``x = M^-1
+y`` for ``n`` right-hand sides (rows of ``nv``), by the tree-sparse ``L'DL`` factor of the inertia
+that ``mj_step1`` computed (``x`` may be ``y``)."""

@@ -43,14 +43,20 @@ accelerations solve ::
 
     (M + h sum_p J_p' G_p J_p) a = qfrc_applied + qfrc_passive - qfrc_bias + sum_p J_p' e_p
 
-a dense ``nv x nv`` system (MuJoCo's ``mj_fullM``, ``mj_jacSite``; Gaussian elimination with
-partial pivoting, since a sliding point's ``G`` is not symmetric: ``F_x = -s mu F_z`` follows the
-vertical force). The solved forces ``F+ = e - h G J a`` are written to ``qfrc_applied``, so that
-MuJoCo's own step reproduces ``a``. Then the state machine is checked on the solved forces: a
-point whose vertical force came out negative is dropped, a sticking point past its friction
-limit slides, a sliding point whose velocity would reverse sticks, and the system is solved
-again (each point changes at most once per step). The point's state, anchor and solved force
-are kept in MuJoCo's ``userdata`` (:data:`U_STATE` ...), so a snapshot carries them and a
+(a joint limit's ``J`` is a unit row). The solve uses MuJoCo's own tree-sparse ``L'DL`` factor
+of ``M`` (``mj_solveM``; ``mj_step1`` made it) and the low rank of the update: with ``J`` the
+``r`` rows in force (two per point in the ground, one per engaged limit), ``W = M^-1 J'`` and
+``a_0 = M^-1 (qfrc + J' e)``, the push-through identity gives ``a = a_0 - W y`` with the small
+system ``(I + h G J W) y = h G J a_0`` (``r x r``, Gaussian elimination with partial pivoting,
+since a sliding point's ``G`` is not symmetric: ``F_x = -s mu F_z`` follows the vertical
+force), and the solved forces are ``F+ = e - h G J a = e - y``. No dense ``nv x nv`` matrix is
+formed: one ``mj_solveM`` of ``r + 1`` right-hand sides, ``J W`` (``r x r``) and the small
+solve. The solved forces are written to ``qfrc_applied``, so that MuJoCo's own step reproduces
+``a``. Then the state machine is checked on the solved forces: a point whose vertical force
+came out negative is dropped, a sticking point past its friction limit slides, a sliding point
+whose velocity would reverse sticks, and the small system is solved again with the same ``J W``
+(each point changes at most once per step). The point's state, anchor and solved force are
+kept in MuJoCo's ``userdata`` (:data:`U_STATE` ...), so a snapshot carries them and a
 controller reads them.
 
 >>> import numpy as np
@@ -69,7 +75,7 @@ from numpy.typing import NDArray
 
 from myotendon._jit import kernel
 from myotendon.errors import ParameterError
-from myotendon.mujoco._capi import mj_fullM, mj_jacSite
+from myotendon.mujoco._capi import mj_jacSite, mj_solveM
 from myotendon.mujoco.stages import FORCES, apply_forces
 
 __all__ = [
@@ -111,14 +117,25 @@ class GeyerGround(NamedTuple):
     lim_k: NDArray[np.float64]
     lim_w: NDArray[np.float64]
     jac: NDArray[np.float64]        # (n_points, 3, nv)
-    mass: NDArray[np.float64]       # (nv, nv)
-    lhs: NDArray[np.float64]        # (nv, nv)
-    rhs: NDArray[np.float64]        # (nv,)
-    base: NDArray[np.float64]       # (nv,) qfrc_applied + passive - bias before this kind
-    acc: NDArray[np.float64]        # (nv,)
+    rows: NDArray[np.float64]       # (1 + n_rows, nv): the step's other forces, then J's rows
+    sol: NDArray[np.float64]        # (1 + n_rows, nv): M^-1 of each
+    dl: NDArray[np.float64]         # (n_rows, n_rows): J M^-1 J' of the rows in force
+    cb: NDArray[np.float64]         # (n_rows,): J M^-1 (the step's other forces)
+    sm: NDArray[np.float64]         # (n_rows, n_rows): the small system
+    b: NDArray[np.float64]          # (n_rows,)
+    y: NDArray[np.float64]          # (n_rows,)
+    rv: NDArray[np.float64]         # (n_rows, 4): e, h G on itself, h G on its partner, F+
+    ci: NDArray[np.int64]           # (n_rows, 2): kind (x, z, limit) and point or limit index
+    act: NDArray[np.int64]          # (n_rows + 1,): the rows in this solve, then their count
+    cand: NDArray[np.int64]         # (n_points,): a point's x row (its z row follows), or -1
+    acc: NDArray[np.float64]        # (nv,): the solved accelerations
     pt: NDArray[np.float64]         # (n_points, 10): see _P_*
     lim: NDArray[np.float64]        # (n_limits, 3): explicit torque, G, active
     stats: NDArray[np.int64]        # solves, drops, stick->slide, slide->stick in the solve
+
+
+_ROW_X, _ROW_Z, _ROW_LIMIT = 0, 1, 2
+"""A row's kind (``GeyerGround.ci[:, 0]``)."""
 
 
 # per-point scratch columns
@@ -192,11 +209,14 @@ def geyer_ground(m: mujoco.MjModel, sites: list[str], params: dict[str, float], 
 
     p = np.array([params[f] for f in GROUND_FIELDS] + [float(dt)])
     nv = m.nv
+    n_r = 2 * n_p + n_l
     return GeyerGround(
         np.array(ids, dtype=np.int64), p, int(userdata_adr), arr("qpos", np.int64),
         arr("dof", np.int64), arr("lower"), arr("upper"), arr("k"), arr("w"),
-        np.zeros((n_p, 3, nv)), np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv),
-        np.zeros(nv), np.zeros(nv), np.zeros((n_p, 10)), np.zeros((n_l, 3)),
+        np.zeros((n_p, 3, nv)), np.zeros((1 + n_r, nv)), np.zeros((1 + n_r, nv)),
+        np.zeros((n_r, n_r)), np.zeros(n_r), np.zeros((n_r, n_r)), np.zeros(n_r), np.zeros(n_r),
+        np.zeros((n_r, 4)), np.zeros((n_r, 2), dtype=np.int64), np.zeros(n_r + 1, dtype=np.int64),
+        np.full(n_p, -1, dtype=np.int64), np.zeros(nv), np.zeros((n_p, 10)), np.zeros((n_l, 3)),
         np.zeros(4, dtype=np.int64))
 
 
@@ -204,10 +224,9 @@ def geyer_ground(m: mujoco.MjModel, sites: list[str], params: dict[str, float], 
 
 
 @kernel(inline="always")
-def _solve_dense(a, b, x):
-    """Solve ``a x = b`` by Gaussian elimination with partial pivoting (``a``, ``b`` are
-    overwritten)."""
-    n = b.shape[0]
+def _solve_dense(a, b, x, n):
+    """Solve ``a x = b`` on the leading ``n x n`` block by Gaussian elimination with partial
+    pivoting (``a``, ``b`` are overwritten)."""
     for c in range(n):
         piv = c
         best = abs(a[c, c])
@@ -341,53 +360,74 @@ def _limits_setup(g, engine, h):
 
 
 @kernel(inline="always")
-def _assemble_solve(g, engine, h):
-    nv = engine.qvel.shape[0]
-    for i in range(nv):
-        g.rhs[i] = g.base[i]
-        for j in range(nv):
-            g.lhs[i, j] = g.mass[i, j]
-    for j in range(g.lim_qpos.shape[0]):
-        if g.lim[j, 2] != 0.0:
-            d = g.lim_dof[j]
-            g.rhs[d] += g.lim[j, 0]
-            g.lhs[d, d] += h * g.lim[j, 1]
-    for p in range(g.site.shape[0]):
-        row = g.pt[p]
-        if row[_P_ACTIVE] == 0.0:
-            continue
-        jx = g.jac[p, 0]
-        jz = g.jac[p, 2]
-        ex = row[_P_EX]
-        ez = row[_P_EZ]
-        gxx = h * row[_P_GXX]
-        gxz = h * row[_P_GXZ]
-        gzz = h * row[_P_GZZ]
-        for i in range(nv):
-            g.rhs[i] += jx[i] * ex + jz[i] * ez
-            ax = jx[i] * gxx          # row i of J' G (x column)
-            az = jx[i] * gxz + jz[i] * gzz
-            if ax != 0.0 or az != 0.0:
-                for j in range(nv):
-                    g.lhs[i, j] += ax * jx[j] + az * jz[j]
+def _solve(g, h, n_cand):
+    """The small system over the rows in force now (their ``e`` and ``G`` from the points' and
+    limits' scratch): the solved forces into ``rv[:, 3]``, the rows into ``act``."""
+    n = 0
+    for c in range(n_cand):
+        kind = g.ci[c, 0]
+        idx = g.ci[c, 1]
+        if kind == _ROW_LIMIT:
+            on = g.lim[idx, 2] != 0.0
+            e = g.lim[idx, 0]
+            gs = h * g.lim[idx, 1]
+            gx = 0.0
+        elif kind == _ROW_X:
+            on = g.pt[idx, _P_ACTIVE] != 0.0
+            e = g.pt[idx, _P_EX]
+            gs = h * g.pt[idx, _P_GXX]
+            gx = h * g.pt[idx, _P_GXZ]
+        else:
+            on = g.pt[idx, _P_ACTIVE] != 0.0
+            e = g.pt[idx, _P_EZ]
+            gs = h * g.pt[idx, _P_GZZ]
+            gx = 0.0
+        g.rv[c, 0] = e
+        g.rv[c, 1] = gs
+        g.rv[c, 2] = gx
+        g.rv[c, 3] = 0.0
+        if on:
+            g.act[n] = c
+            n += 1
+    g.act[g.act.shape[0] - 1] = n
+    for ia in range(n):  # J a_0, a_0 = M^-1 (qfrc + J' e)
+        c = g.act[ia]
+        s = g.cb[c]
+        for ib in range(n):
+            s += g.dl[c, g.act[ib]] * g.rv[g.act[ib], 0]
+        g.y[ia] = s
+    for ia in range(n):  # an x row couples to its point's z row, the next one in force
+        c = g.act[ia]
+        gs = g.rv[c, 1]
+        gx = g.rv[c, 2]
+        x_row = g.ci[c, 0] == _ROW_X
+        g.b[ia] = gs * g.y[ia] + (gx * g.y[ia + 1] if x_row else 0.0)
+        for ib in range(n):
+            d = g.act[ib]
+            v = gs * g.dl[c, d] + (gx * g.dl[c + 1, d] if x_row else 0.0)
+            g.sm[ia, ib] = v + (1.0 if ia == ib else 0.0)
     g.stats[0] += 1
-    _solve_dense(g.lhs, g.rhs, g.acc)
+    _solve_dense(g.sm, g.b, g.y, n)
+    for ia in range(n):
+        c = g.act[ia]
+        g.rv[c, 3] = g.rv[c, 0] - g.y[ia]
+
+
+@kernel(inline="always")
+def _row_rate(g, c):
+    """``(J a)`` of row ``c`` at the solved accelerations."""
+    n = g.act[g.act.shape[0] - 1]
+    s = g.cb[c]
+    for ib in range(n):
+        s += g.dl[c, g.act[ib]] * g.rv[g.act[ib], 3]
+    return s
 
 
 @kernel(inline="always")
 def _point_force(g, p, h):
     """The solved force ``(F_x, F_z)`` on point ``p`` and its solved velocity ``u_x+``."""
-    row = g.pt[p]
-    dux = 0.0
-    duz = 0.0
-    for j in range(g.acc.shape[0]):
-        dux += g.jac[p, 0, j] * g.acc[j]
-        duz += g.jac[p, 2, j] * g.acc[j]
-    dux *= h
-    duz *= h
-    fx = row[_P_EX] - row[_P_GXX] * dux - row[_P_GXZ] * duz
-    fz = row[_P_EZ] - row[_P_GZZ] * duz
-    return fx, fz, row[_P_UX] + dux
+    c = g.cand[p]
+    return g.rv[c, 3], g.rv[c + 1, 3], g.pt[p, _P_UX] + h * _row_rate(g, c)
 
 
 @kernel(inline="always")
@@ -431,38 +471,70 @@ def _geyer_ground(forces, engine, k):
     g = forces
     h = g.params[_H]
     nv = engine.qvel.shape[0]
-    mj_fullM(engine.m_ptr, engine.d_ptr, g.mass.ctypes.data)
-    for i in range(nv):
-        g.base[i] = engine.qfrc_applied[i] + engine.qfrc_passive[i] - engine.qfrc_bias[i]
+    n_p = g.site.shape[0]
     _limits_setup(g, engine, h)
-    any_point = False
-    for p in range(g.site.shape[0]):
+    for p in range(n_p):
         _point_setup(g, engine, p, h)
+    # the rows that may carry a force this step: points in the ground, engaged limits
+    n_cand = 0
+    for p in range(n_p):
+        g.cand[p] = -1
         if g.pt[p, _P_ACTIVE] != 0.0:
-            any_point = True
-    _assemble_solve(g, engine, h)
-    if any_point:
-        for _ in range(2 * g.site.shape[0]):
+            g.cand[p] = n_cand
+            for r in range(2):
+                for i in range(nv):
+                    g.rows[1 + n_cand, i] = g.jac[p, 2 * r, i]
+                g.ci[n_cand, 0] = _ROW_X if r == 0 else _ROW_Z
+                g.ci[n_cand, 1] = p
+                n_cand += 1
+    for j in range(g.lim_qpos.shape[0]):
+        if g.lim[j, 2] != 0.0:
+            for i in range(nv):
+                g.rows[1 + n_cand, i] = 0.0
+            g.rows[1 + n_cand, g.lim_dof[j]] = 1.0
+            g.ci[n_cand, 0] = _ROW_LIMIT
+            g.ci[n_cand, 1] = j
+            n_cand += 1
+    for i in range(nv):
+        g.rows[0, i] = engine.qfrc_applied[i] + engine.qfrc_passive[i] - engine.qfrc_bias[i]
+    mj_solveM(engine.m_ptr, engine.d_ptr, g.sol.ctypes.data, g.rows.ctypes.data,
+              np.int32(1 + n_cand))
+    for a in range(n_cand):
+        s = 0.0
+        for i in range(nv):
+            s += g.rows[1 + a, i] * g.sol[0, i]
+        g.cb[a] = s
+        for b in range(n_cand):
+            s = 0.0
+            for i in range(nv):
+                s += g.rows[1 + a, i] * g.sol[1 + b, i]
+            g.dl[a, b] = s
+    g.act[g.act.shape[0] - 1] = 0
+    if n_cand > 0:
+        _solve(g, h, n_cand)
+        for _ in range(2 * n_p):
             if not _check_points(g, engine, h):
                 break
-            _assemble_solve(g, engine, h)
+            _solve(g, h, n_cand)
     # the solved forces, applied: MuJoCo's Euler step then reproduces the solved accelerations
+    for i in range(nv):
+        g.acc[i] = g.sol[0, i]
+    n = g.act[g.act.shape[0] - 1]
+    for ia in range(n):
+        c = g.act[ia]
+        f = g.rv[c, 3]
+        for i in range(nv):
+            g.acc[i] += g.sol[1 + c, i] * f
+            engine.qfrc_applied[i] += g.rows[1 + c, i] * f
     ud = engine.userdata
-    for p in range(g.site.shape[0]):
+    for p in range(n_p):
         slot = g.ud + U_STRIDE * p
         if g.pt[p, _P_ACTIVE] == 0.0:
             ud[slot + U_FX] = 0.0
             ud[slot + U_FZ] = 0.0
-            continue
-        fx, fz, _ = _point_force(g, p, h)
-        ud[slot + U_FX] = fx
-        ud[slot + U_FZ] = fz
-        for j in range(nv):
-            engine.qfrc_applied[j] += g.jac[p, 0, j] * fx + g.jac[p, 2, j] * fz
-    for j in range(g.lim_qpos.shape[0]):
-        if g.lim[j, 2] != 0.0:
-            d = g.lim_dof[j]
-            engine.qfrc_applied[d] += g.lim[j, 0] - h * g.lim[j, 1] * g.acc[d]
+        else:
+            ud[slot + U_FX] = g.rv[g.cand[p], 3]
+            ud[slot + U_FZ] = g.rv[g.cand[p] + 1, 3]
 
 
 FORCES[GeyerGround] = _geyer_ground

@@ -118,7 +118,8 @@ def record_row(rec, paths, engine, state, row, k):
 @kernel(inline="always")
 def _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
     """Stages 1-4 at step ``k`` (``mj_step1`` done): checks, termination, control, record.
-    Returns False when the run stops here."""
+    Returns False when the run stops here. (:func:`run_steps` writes these stages out in its
+    own body; keep the two the same.)"""
     status, info = engine_failure(engine)
     if status != RUNNING:
         counters[C_STATUS] = status
@@ -144,7 +145,8 @@ def _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
 @kernel(inline="always")
 def _muscle_step(engine, paths, muscles, state, forces, counters, k, dt):
     """Stages 5-8 at step ``k``: paths, muscles, forces on the body, other applied forces.
-    Returns False when a tension diverged (nothing is applied then)."""
+    Returns False when a tension diverged (nothing is applied then). (:func:`run_steps` writes
+    these stages out in its own body; keep the two the same.)"""
     sense_paths(paths, engine, dt, state.l_now, state.l_mtu)
     step_muscles(muscles.method, muscles.p, muscles.form, state.u, state.l_now, state.l_mtu,
                  state.a, state.l_ce, state.v_ce, state.history)
@@ -171,13 +173,44 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
     step. With ``final`` the state after the last step is made current (``mj_step1``), checked,
     and recorded if its step is a multiple of ``rec.every`` (its excitation: the last one).
     """
+    # The stages are called here, in the loop's own body, rather than through _begin_step and
+    # _muscle_step (which the Python reference runs): each level of inlined function that the
+    # structures pass through costs reference-count traffic on every array they hold, per step
+    # (benchmarks/walker.py measured 1.5-3 us a step on the walker); the arithmetic is the same.
     for _ in range(n_steps):
         k = counters[C_STEP]
         mj_step1(engine.m_ptr, engine.d_ptr)
-        if not _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
+        status, info = engine_failure(engine)
+        if status != RUNNING:
+            counters[C_STATUS] = status
+            counters[C_INFO] = info
+            counters[C_TERM_STEP] = k
             return
-        if not _muscle_step(engine, paths, muscles, state, forces, counters, k, dt):
+        cond = check_termination(term, engine, k)
+        counters[C_CLAMPED] += control(ctrl, k, engine, muscles, state)
+        meter(muscles.meter, muscles, state, k)
+        if cond >= 0 or k % rec.every == 0:
+            row = counters[C_ROW]
+            if row < rec.step.shape[0]:
+                record_row(rec, paths, engine, state, row, k)
+                counters[C_ROW] = row + 1
+        if cond >= 0:
+            counters[C_STATUS] = TERMINATED
+            counters[C_INFO] = cond
+            counters[C_TERM_STEP] = k
             return
+        sense_paths(paths, engine, dt, state.l_now, state.l_mtu)
+        step_muscles(muscles.method, muscles.p, muscles.form, state.u, state.l_now, state.l_mtu,
+                     state.a, state.l_ce, state.v_ce, state.history)
+        for j in range(engine.qfrc_applied.shape[0]):
+            engine.qfrc_applied[j] = 0.0
+        bad = apply_tension(paths, engine, muscles.p, state.l_mtu, state.l_ce)
+        if bad >= 0:
+            counters[C_STATUS] = DIVERGED
+            counters[C_INFO] = bad
+            counters[C_TERM_STEP] = k + 1
+            return
+        apply_forces(forces, engine, k)
         mj_step2(engine.m_ptr, engine.d_ptr)
         counters[C_STEP] = k + 1
     if final:

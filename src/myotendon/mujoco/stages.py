@@ -358,12 +358,16 @@ def lever_link(paths, j, q):
 
 
 def _lever_sense(paths, engine, dt, l_now, l_new):
-    path_speeds(paths, engine, l_new)  # the speeds first, then the lengths beside them
+    # one pass over the links for lengths and speeds (the same sums as _lever_speeds'): each
+    # link's sines and cosines are the stage's cost
     for i in range(l_now.shape[0]):
         l_now[i] = paths.l_rest[i]
+        l_new[i] = 0.0
     for j in range(paths.muscle.shape[0]):
-        dl, _, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
-        l_now[paths.muscle[j]] += dl
+        dl, _, dl_dphi = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        i = paths.muscle[j]
+        l_now[i] += dl
+        l_new[i] += dl_dphi * paths.angle_sign[j] * engine.qvel[paths.dof_adr[j]]
     for i in range(l_now.shape[0]):
         l_new[i] = l_now[i] + l_new[i] * dt
 
