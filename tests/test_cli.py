@@ -148,9 +148,19 @@ def test_demo(tmp_path):
     for png in pngs:
         assert f"src='{png}'" in html
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert all(c["ok"] for c in summary["checks"]) and len(summary["checks"]) == 6
+    assert all(c["ok"] for c in summary["checks"]) and len(summary["checks"]) == 8
     assert summary["experiments"]["isotonic"]["shortening_max_error_pct"] <= 1.0
     assert "isotonic lengthening" in r.stdout
+    # the reflex walker: 10 s of the 2006 gains, its gait figures, metrics and cost of transport
+    walker = sorted(p.name for p in (tmp_path / "walker").glob("*.png"))
+    assert walker == ["gait_activations.png", "gait_angles.png", "gait_grf.png",
+                      "gait_metabolic.png"]
+    for png in walker:
+        assert f"src='walker/{png}'" in html
+    m = summary["walker"]["metrics"]
+    assert m["time"] == 10.0 and m["fall"] is None and m["strides"] >= 2
+    assert 2.0 < m["cost_of_transport"] < 6.0 and "cost of transport" in html
+    assert "walker: gross cost of transport" in r.stdout
     _no_temp_files(tmp_path)
 
 
@@ -171,7 +181,7 @@ def _fake_arm(out_dir, progress=False):
 def test_demo_includes_arm_figures(tmp_path, monkeypatch, gh2010):
     monkeypatch.setattr(report, "_find_arm", lambda: (_fake_arm, ""))
     out = report.build_demo(tmp_path, muscles=gh2010.select(["VAS", "SOL"]), curve_muscles=["VAS"],
-                            experiments=["twitch"])
+                            experiments=["twitch"], walker=False)
     assert out["failures"] == []
     html = (tmp_path / "index.html").read_text()
     assert "src='arm/arm.png'" in html and "A fake arm." in html and "href='arm/arm.csv'" in html
@@ -183,7 +193,8 @@ def test_demo_arm_failure_is_reported(tmp_path, monkeypatch, gh2010):
         raise RuntimeError("no tendon sites")
 
     monkeypatch.setattr(report, "_find_arm", lambda: (broken, ""))
-    out = report.build_demo(tmp_path, muscles=gh2010.select(["TA"]), curve_muscles=[], experiments=[])
+    out = report.build_demo(tmp_path, muscles=gh2010.select(["TA"]), curve_muscles=[], experiments=[],
+                            walker=False)
     assert out["failures"] == ["arm demo failed: RuntimeError: no tendon sites"]
     assert "The arm model failed: no tendon sites" in (tmp_path / "index.html").read_text()
 

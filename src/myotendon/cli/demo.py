@@ -17,22 +17,31 @@ from myotendon.cli.policy import Failure, command
 __all__ = ["demo"]
 
 
-def files(arm: bool) -> list[str]:
+WALKER_FILES = ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.png",
+                "gait_angles.png", "gait_activations.png", "gait_metabolic.png")
+"""What the demo's walk writes into --out/walker (``myotendon.viz.report.WALKER_FILES``)."""
+
+
+def files(arm: bool, walker: bool = True) -> list[str]:
     """What the demo writes into --out (globs)."""
     names = ["index.html", "summary.json", *presets_cmd.FILES, *curves_cmd.files(["VAS", "SOL"])]
     names += [g for e in experiment_cmd.NAMES for g in experiment_cmd.files(e)]
-    return names + ([f"arm/{g}" for g in run_cmd.FILES] if arm else [])
+    names += [f"arm/{g}" for g in run_cmd.FILES] if arm else []
+    return names + ([f"walker/{g}" for g in WALKER_FILES] if walker else [])
 
 
 @command()
 @out_options
 @click.option("--no-arm", is_flag=True, help="Skip the MuJoCo arm model.")
-def demo(out: Path, overwrite: bool, no_arm: bool) -> None:
+@click.option("--no-walker", is_flag=True, help="Skip the reflex walker.")
+def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool) -> None:
     """The main job: every figure, written to --out with an index.html that explains each.
 
     Runs the presets table, the element curves, all five experiments for the seven preset
-    muscles and the MuJoCo planar arm (written into --out/arm as 'myotendon run' writes a
-    run); writes CSV, PNG and JSON files, summary.json and index.html (open it in a browser).
+    muscles, the MuJoCo planar arm (written into --out/arm as 'myotendon run' writes a run)
+    and 10 s of the Geyer & Herr 2010 reflex walker (into --out/walker as 'myotendon walk'
+    writes a walk: gait figures, metrics, cost of transport); writes CSV, PNG and JSON files,
+    summary.json and index.html (open it in a browser).
 
     \b
     Example:
@@ -40,10 +49,10 @@ def demo(out: Path, overwrite: bool, no_arm: bool) -> None:
     """
     from myotendon.viz.report import build_demo
 
-    check_out(out, files(not no_arm), overwrite)
+    check_out(out, files(not no_arm, not no_walker), overwrite)
     t0 = time.perf_counter()
     with writing(out):
-        report = build_demo(out, arm=not no_arm, progress=True)
+        report = build_demo(out, arm=not no_arm, progress=True, walker=not no_walker)
     print_table(["check", "measured", "required", "ok"], report["checks"])
     click.echo(f"{report['n_figures']} figures, {report['n_files']} files in {out} "
                f"({time.perf_counter() - t0:.1f} s); open {out / 'index.html'}")

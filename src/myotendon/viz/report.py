@@ -295,12 +295,22 @@ def _checks(results: dict[str, ExperimentResult]) -> list[list[Any]]:
     return rows
 
 
+WALKER_SECONDS = 10.0
+"""Simulated time [s] of the demo's walk."""
+
+WALKER_FILES = ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.png",
+                "gait_angles.png", "gait_activations.png", "gait_metabolic.png")
+"""What the demo's walk writes into ``out/walker``."""
+
+
 def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: MuscleSet | None = None,
                curve_muscles: Sequence[str] = ("VAS", "SOL"),
-               experiments: Sequence[str] | None = None) -> dict[str, Any]:
+               experiments: Sequence[str] | None = None, walker: bool = True,
+               walker_seconds: float = WALKER_SECONDS) -> dict[str, Any]:
     """Run the demo into ``out``: presets, curves, the experiments (default: all of
-    :data:`~myotendon.experiments.EXPERIMENTS`) for ``muscles`` (default: the presets), and the
-    arm model if :mod:`myotendon.mujoco` is present and ``arm``.
+    :data:`~myotendon.experiments.EXPERIMENTS`) for ``muscles`` (default: the presets), the
+    arm model if :mod:`myotendon.mujoco` is present and ``arm``, and with ``walker`` a walk of
+    the GH2010 reflex walker (``walker_seconds``, the 2006 gains) into ``out/walker``.
 
     Returns ``{"checks": rows of (check, measured, required, ok), "n_figures", "n_files",
     "failures": [messages], "seconds"}``; writes ``summary.json`` and ``index.html``.
@@ -313,7 +323,8 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     ms = geyer_herr_2010() if muscles is None else muscles
     arm_demo, arm_note = (_find_arm() if arm else (None, "skipped (--no-arm)"))
     chosen = list(EXPERIMENTS) if experiments is None else [e for e in EXPERIMENTS if e in experiments]
-    tasks = 2 + len(chosen) + (1 if arm_demo is not None else 0)
+    walk_fn, walk_note = (_find_walker() if walker else (None, "skipped (--no-walker)"))
+    tasks = 2 + len(chosen) + (1 if arm_demo is not None else 0) + (1 if walk_fn is not None else 0)
     bar = tqdm(total=tasks, desc="demo", unit="task", leave=False, disable=not progress, mininterval=0.2)
     sections: list[_Section] = []
     files: list[Path] = []
@@ -370,7 +381,8 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
         files += paths
         png = next(p for p in paths if p.suffix == ".png")
         sec.figures.append((png.name, experiment_caption(result), _rel([p for p in paths if p != png], out)))
-        nxt = chosen[chosen.index(name) + 1] if name != chosen[-1] else ("arm" if arm_demo is not None else "")
+        nxt = chosen[chosen.index(name) + 1] if name != chosen[-1] else (
+            "arm" if arm_demo is not None else ("walker" if walk_fn is not None else ""))
         step(name, t0, nxt)
     sections.append(sec)
 
@@ -388,24 +400,105 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
             log.exception("arm demo failed")
             failures.append(f"arm demo failed: {type(e).__name__}: {e}")
             sections.append(_Section("The arm model", f"The arm model failed: {e}"))
-        step("arm", t0)
+        step("arm", t0, "walker" if walk_fn is not None else "")
     elif arm_note:
         sections.append(_Section("The arm model", f"Not included: {arm_note}."))
+
+    walker_checks: list[list[Any]] = []
+    walker_summary: dict[str, Any] | None = None
+    if walk_fn is not None:
+        t0 = time.perf_counter()
+        try:
+            sec, written, walker_checks, walker_summary = _walker_section(walk_fn, out, walker_seconds)
+            sections.append(sec)
+            files += written
+        except Exception as e:  # the demo still writes its report; the command then fails
+            log.exception("walker demo failed")
+            failures.append(f"walker demo failed: {type(e).__name__}: {e}")
+            sections.append(_Section("The reflex walker", f"The walker failed: {e}"))
+        step("walker", t0)
+    elif walk_note:
+        sections.append(_Section("The reflex walker", f"Not included: {walk_note}."))
     bar.close()
 
-    checks = _checks(results)
+    checks = _checks(results) + walker_checks
     failures += [f"check failed: {row[0]} = {row[1]} (required {row[2]})" for row in checks if not row[3]]
     seconds = round(time.perf_counter() - t_start, 2)
     summary = _with_units({
         "checks": [{"check": c, "measured": m, "required": r, "ok": ok} for c, m, r, ok in checks],
         "experiments": {k: {kk: vv for kk, vv in r.summary.items()} for k, r in results.items()},
         "timings_s": timings, "seconds": seconds, "failures": failures,
+        **({"walker": walker_summary} if walker_summary is not None else {}),
     })
     write_json(out / "summary.json", summary)
     n_figures = sum(len(s.figures) for s in sections)
     write_index(out / "index.html", sections, checks, seconds)
     return {"checks": checks, "n_figures": n_figures, "n_files": len(files) + 2, "failures": failures,
             "seconds": seconds}
+
+
+def _find_walker():
+    """:func:`myotendon.walker.walk`, or ``(None, reason)`` when MuJoCo cannot be imported."""
+    try:
+        from myotendon.walker import walk
+    except ImportError as e:
+        log.warning("walker not available: %s", e)
+        return None, f"the MuJoCo part could not be imported ({e})"
+    return walk, ""
+
+
+def _walker_section(walk_fn, out: Path, seconds: float):
+    """The walker's section: a walk of the 2006 gains, its figures, metrics and checks."""
+    from myotendon.walker.gait import HUMAN_COT, METRIC_UNITS
+
+    folder = out / "walker"
+    res = walk_fn(seconds, gains="2006", out=folder, animation=False)
+    m = res.metrics
+    cot = m.get("cost_of_transport")
+
+    def num(key, fmt=".3g"):
+        v = m.get(key)
+        return "n/a" if v is None or not np.isfinite(v) else format(v, fmt)
+
+    data = [f"walker/{n}" for n in ("walk.csv", "walk.json", "walk.sto", "metrics.json")]
+    head = (f"Geyer & Herr (2010)'s planar biped: 14 of these muscles on lever paths, driven by "
+            f"reflexes with 5-20 ms delays, on Geyer's ground, {seconds:g} s from Geyer's start "
+            f"with the 2006 gains at dt = {res.meta['dt'] * 1e3:g} ms (`myotendon walk`; "
+            f"docs/walker.md). {res.message}. Over the {m['strides']} steady strides: "
+            f"{num('speed')} m/s, step length {num('step_length')} m, cadence "
+            f"{num('cadence', '.0f')} steps/min, stance {num('stance_fraction', '.0%')} and "
+            f"double support {num('double_support_fraction', '.0%')} of the cycle, trunk lean "
+            f"{num('trunk_lean_mean', '.1f')} deg; gross metabolic cost of transport "
+            f"{num('cost_of_transport')} J/(kg m) (Wang 2012 metered in the loop; humans about "
+            f"{HUMAN_COT[0]:g}-{HUMAN_COT[1]:g} near 1.3 m/s). Simulated at "
+            f"{res.meta['real_time_factor']:.0f}x real time.")
+    figs = [
+        ("walker/gait_grf.png", "Ground reaction force on the left leg over the gait cycle (left "
+         "touchdown to left touchdown), mean ± sd across the steady strides, in body weights; the "
+         "dashed line is the mean toe-off. The vertical force has the double hump of human "
+         "walking; the spike just after heel strike is the forefoot slapping down, which the "
+         "published gains are known to do.", data),
+        ("walker/gait_angles.png", "Hip flexion, knee flexion and ankle dorsiflexion of the left "
+         "leg over the gait cycle (clinical angles from Geyer's inner joint angles).", data),
+        ("walker/gait_activations.png", "Each left-leg muscle's activation (band: mean ± sd) and "
+         "excitation (grey) over the gait cycle: the soleus and gastrocnemius build up through "
+         "stance by positive force feedback, the vasti load early stance, the hip flexor swings "
+         "the leg, the tibialis lifts the foot in swing.", data),
+        ("walker/gait_metabolic.png", "Each left-leg muscle's metabolic power (Wang 2012, from "
+         "the recorded states) over the gait cycle, and the walk's gross cost of transport "
+         "(the muscles' metered energy plus the basal rate, per body mass and distance).", data),
+    ]
+    ok_walk = not res.fell and res.success
+    ok_cot = cot is not None and np.isfinite(cot) and 2.0 <= cot <= 6.0
+    checks = [
+        [f"walker: {seconds:g} s with the 2006 gains", res.message, "no fall", ok_walk],
+        ["walker: gross cost of transport [J/(kg m)]", num("cost_of_transport"),
+         f"2-6 (humans {HUMAN_COT[0]:g}-{HUMAN_COT[1]:g})", ok_cot],
+    ]
+    summary = {"message": res.message, "metrics": m, "units": METRIC_UNITS,
+               "real_time_factor": res.meta["real_time_factor"]}
+    return (_Section("The reflex walker", head, figs),
+            [folder / n for n in WALKER_FILES], checks, summary)
 
 
 def _find_arm():
