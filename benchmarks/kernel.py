@@ -46,6 +46,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from myotendon.meter import NoMeter, new_meter_state
 from myotendon.integrate import SPECS
 from myotendon.mtu import FORMULATIONS, equilibrium
 from myotendon.params import P_L_OPT, MuscleSet
@@ -152,6 +153,7 @@ def numba_bench(sc: Scenario, method: str, dt: float, scale: float = 1.0) -> Ben
     kind = spec.kind(p, dt)
     a, l_ce, v_ce, reset_state = _state(sc)
     history = spec.history(dt, l_ce, v_ce)
+    no_acc = new_meter_state(0, sc.n)
 
     def reset() -> None:
         reset_state()
@@ -163,7 +165,7 @@ def numba_bench(sc: Scenario, method: str, dt: float, scale: float = 1.0) -> Ben
     def run() -> None:
         for k0, m, u_row in segs:
             run_chunk(p, GH2010, kind, l_row, u_row, a, l_ce, v_ce, m, k0, NEVER,
-                      rec, rec, rec, history)
+                      rec, rec, rec, history, NoMeter(), no_acc)
 
     steps = sum(m for _, m, _ in segs)
     return Bench(f"{method} (numba)", method, "numba", dt, sc.n, steps * sc.n, scale,

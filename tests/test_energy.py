@@ -141,3 +141,39 @@ def test_shortening_costs_more_than_lengthening(gh2010):
     assert np.all(s[v[:, 0] < 0] > 0)
     u = energy.state_rates("umberger2010", vas, mp, **state)
     assert np.all(u["shortening"][v[:, 0] > 0, 0] > 0)
+
+
+# --- energy metered inside the standalone loop --------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["wang2012", "bhargava2004", "umberger2010"])
+def test_simulate_meter_equals_the_trajectory_integral(name):
+    from myotendon import simulate
+    from myotendon.energy.meter import energy_meter
+    from myotendon.presets import geyer_herr_2010
+
+    ms = geyer_herr_2010().select(["SOL", "VAS", "TA"])
+    dt = 1e-3
+    u = lambda t: np.clip(0.1 + 0.8 * np.sin(2 * np.pi * 3.0 * t + np.arange(3)), 0.0, 1.0)
+    l_mtu = lambda t: ms.l_opt + ms.l_slack + 0.01 * np.sin(2 * np.pi * 2.0 * t)
+    every_step = simulate(ms, 0.3, dt, l_mtu, u, meter=energy_meter(name, ms, dt))
+    after = energy.trajectory_energy(every_step, ms, name)
+    for term, joules in after.energy.items():
+        np.testing.assert_allclose(every_step.energy.energy[term], joules, rtol=1e-10, atol=1e-12)
+    sparse = simulate(ms, 0.3, dt, l_mtu, u, every=37, meter=energy_meter(name, ms, dt))
+    for term in after.energy:  # the meter counts every step whatever is recorded
+        assert np.array_equal(sparse.energy.energy[term], every_step.energy.energy[term]), term
+    assert sparse.energy.duration == pytest.approx(0.3)
+
+
+def test_simulate_meter_is_checked():
+    from myotendon import simulate
+    from myotendon.energy.meter import energy_meter
+    from myotendon.presets import geyer_herr_2010
+
+    ms = geyer_herr_2010().select(["SOL"])
+    with pytest.raises(ParameterError, match="dt=0.001"):
+        simulate(ms, 0.01, 5e-4, 0.3, 0.5, meter=energy_meter("wang2012", ms, 1e-3))
+    with pytest.raises(ParameterError, match="reference"):
+        simulate(ms, 0.01, 1e-3, 0.3, 0.5, method="reference", meter=energy_meter("wang2012", ms, 1e-3))
+    assert simulate(ms, 0.01, 1e-3, 0.3, 0.5).energy is None

@@ -242,3 +242,12 @@ def test_lever_paths_lengths_speeds_and_torque_against_finite_differences(arm):
     phi = np.pi - 1.0
     lever = np.array([0.05 * np.cos(phi - 2.4), 0.04])
     np.testing.assert_allclose(dl_dq[:2], -np.array([0.7, -0.5]) * lever, rtol=1e-7)
+
+
+def test_the_last_step_is_recorded_whatever_every_is():
+    mass = mm.load_builtin("hanging_mass")
+    res = mass.simulate(0.01, 0.3, every=3, moment_arms=False)
+    assert res.t.tolist() == pytest.approx([0.0, 0.003, 0.006, 0.009, 0.010])
+    every_step = mass.simulate(0.01, 0.3, moment_arms=False)
+    assert np.array_equal(res.qpos[-1], every_step.qpos[-1])
+    assert np.array_equal(res.muscles.l_ce[-1], every_step.muscles.l_ce[-1])

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Iterable
-from typing import Union
+from typing import Any, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +25,7 @@ from myotendon._jit import kernel
 from myotendon.checks import column, count, positive
 from myotendon.errors import ParameterError, bad, warn_physical
 from myotendon.integrate import METHODS, SPECS, step_muscles
+from myotendon.meter import METER_RESULTS, NoMeter, meter, meter_rows, new_meter_state
 from myotendon.mtu import (
     EXPLICIT_A_MIN,
     equilibrium,
@@ -45,7 +46,7 @@ CHUNK_ELEMENTS = 1 << 21
 
 @kernel
 def run_chunk(p, form, method, l_mtu_in, u_in, a, l_ce, v_ce, n_steps, k0, every,
-              rec_a, rec_l_ce, rec_v_ce, history):
+              rec_a, rec_l_ce, rec_v_ce, history, meter_kind, acc):
     """Advance all muscles ``n_steps`` steps in place and record every ``every``-th state.
 
     ``method`` is a kind of :data:`myotendon.integrate.SPECS` (it carries ``dt``), so this loop
@@ -54,8 +55,9 @@ def run_chunk(p, form, method, l_mtu_in, u_in, a, l_ce, v_ce, n_steps, k0, every
     ``l_mtu_in`` has 1 row (held) or ``n_steps + 1`` rows (the step times of this chunk);
     ``u_in`` has 1 row or at least ``n_steps`` rows, row ``k`` held over step ``k``. ``k0`` is
     the global index of the chunk's first step. ``history`` is the method's memory of the past
-    (see :func:`myotendon.integrate.advance`), updated in place. Returns the number of rows
-    recorded.
+    (see :func:`myotendon.integrate.advance`), updated in place. ``meter_kind`` and ``acc``
+    are a meter of :mod:`myotendon.meter` and its accumulator (``NoMeter()`` for none), given
+    the state at each step before it is advanced. Returns the number of rows recorded.
     """
     n = a.shape[0]
     const_l = l_mtu_in.shape[0] == 1
@@ -72,6 +74,7 @@ def run_chunk(p, form, method, l_mtu_in, u_in, a, l_ce, v_ce, n_steps, k0, every
             u_k = u_row if const_u else u_in[k]
             l0 = l_row if const_l else l_mtu_in[k]
             l1 = l_row if const_l else l_mtu_in[k + 1]
+        meter(meter_kind, p, form, u_k, a, l0, l_ce, v_ce, acc, k0 + k)
         step_muscles(method, p, form, u_k, l0, l1, a, l_ce, v_ce, history)
         countdown -= 1
         if countdown == 0:
@@ -249,6 +252,7 @@ def simulate(
     record: Iterable[str] | None = None,
     every: int = 1,
     progress: bool = False,
+    meter: Any = None,
 ) -> Trajectory:
     """Simulate muscles under prescribed MTU length ``l_mtu`` [m] and excitation ``u``.
 
@@ -261,7 +265,10 @@ def simulate(
 
     ``record`` limits the stored fields (default: all of :data:`~myotendon.trajectory.FIELDS`);
     ``every`` stores every k-th step only, and always the first and the last
-    (:func:`recorded_steps`). ``progress`` shows a bar.
+    (:func:`recorded_steps`). ``progress`` shows a bar. ``meter`` integrates a quantity along
+    the run at every step, whatever is recorded: metabolic energy with
+    ``meter=myotendon.energy.energy_meter("wang2012", muscles, dt)``, read back as
+    ``trajectory.energy`` (an :class:`~myotendon.energy.EnergyResult`).
     The records are allocated up front; a run whose records would take more than
     :data:`MEMORY_MAX` (2 GiB) raises :class:`~myotendon.errors.ParameterError` before it starts,
     naming the size and how ``record`` and ``every`` shrink it.
@@ -300,6 +307,14 @@ def simulate(
 
     meta = {"method": method, "formulation": formulation, "dt": dt, "n_steps": n_steps,
             "every": every, "duration": n_steps * dt}
+    meter_kind = NoMeter() if meter is None else meter
+    acc = new_meter_state(meter_rows(meter_kind), n)
+    if meter is not None:
+        if method == "reference":
+            raise ParameterError("method='reference' takes no meter (it is SciPy's adaptive "
+                                 "integrator); integrate its trajectory afterwards instead")
+        if getattr(meter, "dt", dt) != dt:
+            raise ParameterError(f"the meter was made for dt={meter.dt!r} s, the run has dt={dt!r} s")
     if method == "reference":
         from myotendon.reference import integrate_reference
 
@@ -329,7 +344,7 @@ def simulate(
         if explicit and not warned and u_rows.min() < EXPLICIT_A_MIN:
             warned = _warn_low_activation(method, float(u_rows.min()))
         got = run_chunk(ms.packed, form, kind, l_rows, u_rows, a, l_ce, v_ce, m, k0, every,
-                        rec["a"], rec["l_ce"], rec["v_ce"], history)
+                        rec["a"], rec["l_ce"], rec["v_ce"], history, meter_kind, acc)
         assert got == n_rec_chunk
         _check_finite(ms, a, l_ce, v_ce, k1 * dt)
         if got:
@@ -344,7 +359,18 @@ def simulate(
         ks = rec_steps[row:]
         _store(ms, form, out, row, {"a": a[None, :], "l_ce": l_ce[None, :], "v_ce": v_ce[None, :]},
                _rows_at(l_sig, ks), _rows_at(u_sig, ks))
-    return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta))
+    energy = None
+    if meter is not None:
+        _meter_now(meter_kind, ms.packed, form, u_sig.at(n_steps), a, l_sig.at(n_steps), l_ce, v_ce,
+                   acc, n_steps)
+        energy = METER_RESULTS[type(meter_kind)](meter_kind, acc, ms.names, None)
+    return _check_outputs(ms, Trajectory(t=rec_steps * dt, names=ms.names, data=out, meta=meta,
+                                         energy=energy))
+
+
+@kernel
+def _meter_now(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
+    meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k)
 
 
 def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:

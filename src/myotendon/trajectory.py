@@ -98,13 +98,15 @@ class Trajectory:
 
     Attributes: ``t`` [s], shape ``(n_rec,)``; ``names`` of the muscles; ``data``, field ->
     array ``(n_rec, n_muscles)`` (fields of :data:`FIELDS`, units in :data:`UNITS`), also
-    reachable as attributes (``traj.f_se``); ``meta``, how it was made (method, dt, ...).
+    reachable as attributes (``traj.f_se``); ``meta``, how it was made (method, dt, ...);
+    ``energy``, what a meter integrated during the run (``simulate(..., meter=...)``), or None.
     """
 
     t: NDArray[np.float64]
     names: tuple[str, ...]
     data: dict[str, NDArray[np.float64]]
     meta: dict[str, Any] = field(default_factory=dict)
+    energy: Any = None
 
     def __post_init__(self) -> None:
         n_rec, n = len(self.t), len(self.names)

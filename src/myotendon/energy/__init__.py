@@ -33,12 +33,13 @@ from myotendon.energy.rates import (
     umberger2010,
     wang2012,
 )
+from myotendon.energy.meter import EnergyMeter, energy_meter, meter_result
 from myotendon.energy.result import EnergyResult, cost_of_transport, integrate_rates, trajectory_energy
 from myotendon.energy.umberger2010 import Umberger2010
 from myotendon.energy.wang2012 import Wang2012
 
 __all__ = [
-    "Bhargava2004", "EnergyResult", "MetabolicParams", "Umberger2010", "WANG2012_SLOW_TWITCH", "Wang2012",
-    "basal_rate", "bhargava2004", "cost_of_transport", "integrate_rates", "model", "model_name",
-    "muscle_mass", "rates", "state_rates", "terms", "trajectory_energy", "umberger2010", "wang2012",
+    "Bhargava2004", "EnergyMeter", "EnergyResult", "MetabolicParams", "Umberger2010", "WANG2012_SLOW_TWITCH", "Wang2012",
+    "basal_rate", "bhargava2004", "cost_of_transport", "energy_meter", "integrate_rates", "meter_result", "model",
+    "model_name", "muscle_mass", "rates", "state_rates", "terms", "trajectory_energy", "umberger2010", "wang2012",
 ]

@@ -36,7 +36,8 @@ views (no Python per step); :func:`run_steps_python` is the plain Python referen
 tests check that both give bitwise the same trajectory.
 
 Recording: a row holds the state at a step ``k`` that is a multiple of ``every`` (``t = k dt``;
-``Recorder.step`` keeps ``k``), and the state at which a termination condition ended the run: joint positions
+``Recorder.step`` keeps ``k``), the state after a run's last step, and the state at which a
+termination condition ended the run: joint positions
 and velocities, tendon lengths from MuJoCo, moment arms ``-dL/dq`` (from MuJoCo's sparse
 ``ten_J``), the muscle state ``(a, l_ce, v_ce)``, the length ``l_mtu`` the muscle state was
 solved at (``L_{k-1} + V_{k-1} dt``; at ``k = 0`` MuJoCo's length at the initial pose) and the
@@ -46,10 +47,10 @@ excitation ``u_k`` held over the next step.
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
 from myotendon._jit import kernel
 from myotendon.integrate import step_muscles
+from myotendon.meter import meter
 from myotendon.mujoco._capi import mj_step, mj_step1, mj_step2
 from myotendon.mujoco.stages import (
     C_CLAMPED,
@@ -67,7 +68,6 @@ from myotendon.mujoco.stages import (
     apply_tension,
     check_termination,
     control,
-    meter,
     record_paths,
     sense_paths,
 )
@@ -123,7 +123,8 @@ def _begin_step(engine, paths, muscles, state, ctrl, term, rec, counters, k):
         return False
     cond = check_termination(term, engine, k)
     counters[C_CLAMPED] += control(ctrl, k, engine, muscles, state)
-    meter(muscles.meter, muscles, state, k)
+    meter(muscles.meter, muscles.p, muscles.form, state.u, state.a, state.l_mtu, state.l_ce,
+          state.v_ce, state.acc, k)
     if cond >= 0 or k % rec.every == 0:
         row = counters[C_ROW]
         if row < rec.step.shape[0]:
@@ -165,7 +166,7 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
     ``engine``, ``paths``, ``muscles``, ``state``, ``ctrl``, ``forces``, ``term`` and ``rec``
     are the structures and kinds of :mod:`myotendon.mujoco.stages`; ``dt`` [s] is MuJoCo's
     step. With ``final`` the state after the last step is made current (``mj_step1``), checked,
-    and recorded if its step is a multiple of ``rec.every`` (its excitation: the last one).
+    and recorded whatever its step (its excitation: the one a continued run would hold next).
     """
     for _ in range(n_steps):
         k = counters[C_STEP]
@@ -217,8 +218,9 @@ def _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters
         return
     cond = check_termination(term, engine, k)
     control(ctrl, k, engine, muscles, state)
-    meter(muscles.meter, muscles, state, k)
-    if (cond >= 0 or k % rec.every == 0) and counters[C_ROW] < rec.step.shape[0]:
+    meter(muscles.meter, muscles.p, muscles.form, state.u, state.a, state.l_mtu, state.l_ce,
+          state.v_ce, state.acc, k)
+    if counters[C_ROW] < rec.step.shape[0]:
         record_row(rec, paths, engine, state, counters[C_ROW], k)
         counters[C_ROW] += 1
     if cond >= 0:

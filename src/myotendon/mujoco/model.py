@@ -338,7 +338,7 @@ class MusculoskeletalModel:
             Initial activation; default the excitation at ``t = 0``. Every muscle starts in
             static equilibrium (docs/model.md §5) at the length MuJoCo gives at the initial pose.
         every : int
-            Record every ``every``-th step (the first always).
+            Record every ``every``-th step; the first and the last step are always recorded.
         moment_arms : bool
             Record the moment arms at each recorded step (``n_rec x n_muscles x n_dof``).
         loop : str

@@ -32,10 +32,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel
 from myotendon.checks import column, count, positive
-from myotendon.energy.params import MetabolicParams, check_matches
-from myotendon.energy.rates import N_ROWS, TERMS, basal_rate, check_model, model_name
-from myotendon.energy.rates import model as energy_model
+from myotendon.energy.meter import energy_meter, meter_result
+from myotendon.energy.params import MetabolicParams
+from myotendon.energy.rates import model_name
 from myotendon.energy.result import EnergyResult
+from myotendon.meter import NoMeter, meter_rows, new_meter_state
 from myotendon.errors import ParameterError, bad
 from myotendon.integrate import SPECS
 from myotendon.mtu import equilibrium, formulation_code, tension
@@ -58,12 +59,10 @@ from myotendon.mujoco.stages import (
     STATUS_NAMES,
     TERMINATED,
     WARNED,
-    EnergyMeter,
     Engine,
     MuscleModel,
     MuscleState,
     NoForces,
-    NoMeter,
     NoTermination,
     Recorder,
     Schedule,
@@ -193,9 +192,9 @@ class Simulator:
         self.paths = model.paths_kind()
         p = model.muscles.packed
         self.spec = SPECS[method]
-        self.energy_model, self.energy_params = self._energy(energy, energy_params)
-        meter = (NoMeter() if self.energy_model is None
-                 else EnergyMeter(self.energy_model, self.energy_params.packed, self.dt))
+        self.meter = self._meter(energy, energy_params)
+        self.energy_model = None if isinstance(self.meter, NoMeter) else self.meter.model
+        meter = self.meter
         self.muscle_model = MuscleModel(p, form, self.spec.kind(p, self.dt), meter)
         self.forces = NoForces() if forces is None else forces
         self.termination = NoTermination() if termination is None else termination
@@ -306,23 +305,18 @@ class Simulator:
 
     def _new_state(self, a, l_ce, v_ce, l_used) -> MuscleState:
         n = self.n_muscles
-        rows = 0 if self.energy_model is None else N_ROWS
         return MuscleState(np.array(a, dtype=np.float64), np.array(l_ce, dtype=np.float64),
                            v_ce.copy(), self.spec.history(self.dt, l_ce, v_ce),
                            np.array(l_used, dtype=np.float64), np.zeros(n), np.empty(n),
-                           np.zeros((rows, n)), np.zeros((rows, n)),
-                           np.full(1, -1, dtype=np.int64))
+                           new_meter_state(meter_rows(self.meter), n))
 
-    def _energy(self, energy: Any, params: MetabolicParams | None):
+    def _meter(self, energy: Any, params: MetabolicParams | None) -> Any:
         if energy is None:
             if params is not None:
                 raise ParameterError("energy_params given without an energy model: pass energy="
                                      "'wang2012', 'bhargava2004' or 'umberger2010' too")
-            return None, None
-        kind = energy_model(energy) if isinstance(energy, str) else check_model(energy)
-        mp = MetabolicParams.for_muscles(self.model.muscles) if params is None else params
-        check_matches(mp, self.model.muscles)
-        return kind, mp
+            return NoMeter()
+        return energy_meter(energy, self.model.muscles, self.dt, params)
 
     @property
     def body_mass(self) -> float:
@@ -338,13 +332,7 @@ class Simulator:
         if self.energy_model is None:
             return None
         self._need_state()
-        kind, state = self.energy_model, self.state
-        t_end = max(int(state.metered[0]), 0) * self.dt
-        energy = {name: state.energy[row].copy() for name, row in TERMS[type(kind)]}
-        energy["total"] = state.energy[N_ROWS - 1].copy()
-        return EnergyResult(model_name(kind), kind, self.model.names, np.array([0.0, t_end]), {},
-                            energy, basal_rate(kind, self.body_mass), self.body_mass, t_end,
-                            {"integrated": "in the loop, trapezoidal, every step"})
+        return meter_result(self.meter, self.state.acc, self.model.names, self.body_mass)
 
     def _context(self) -> ControlContext:
         mod = self.model
@@ -402,7 +390,7 @@ class Simulator:
         return self.state.u.copy()
 
     def _call_python(self, controller: Controller, k: int) -> NDArray[np.float64]:
-        m, d, st = self.m, self.d, self.state
+        d, st = self.d, self.state
         mod = self.model
         f_se = np.array([tension(mod.muscles.packed, i, st.l_mtu[i], st.l_ce[i])
                          for i in range(self.n_muscles)])
@@ -590,8 +578,8 @@ class Simulator:
         size = mujoco.mj_stateSize(self.m, _INTEGRATION)
         if snapshot.physics.shape != (size,) or snapshot.muscles.a.shape != (self.n_muscles,):
             raise ParameterError("the snapshot belongs to another model")
-        rows = 0 if self.energy_model is None else N_ROWS
-        if snapshot.muscles.energy.shape[0] != rows:
+        rows = meter_rows(self.meter)
+        if snapshot.muscles.acc.energy.shape[0] != rows:
             raise ParameterError(
                 "the snapshot was taken " + ("without" if rows else "with") + " an energy model"
                 + (f", this simulator meters {model_name(self.energy_model)}" if rows else

@@ -47,15 +47,14 @@ from numba.extending import overload
 from numpy.typing import NDArray
 
 from myotendon._jit import STAGE_OPTIONS, kernel, select
-from myotendon.energy.rates import N_ROWS, state_rate_terms
 from myotendon.mtu import tension
 from myotendon.params import P_F_MAX
 from myotendon.paths.lever import lever_kernel
 
 __all__ = [
     "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
-    "DIVERGED_F_NORM", "EnergyMeter", "Engine", "FORCES", "ForcePair", "LeverPaths", "METERS",
-    "MuscleModel", "MuscleState", "NoForces", "NoMeter", "NoTermination", "N_COUNTERS", "PATHS_APPLY", "PATHS_RECORD",
+    "DIVERGED_F_NORM", "Engine", "FORCES", "ForcePair", "LeverPaths",
+    "MuscleModel", "MuscleState", "NoForces", "NoTermination", "N_COUNTERS", "PATHS_APPLY", "PATHS_RECORD",
     "PATHS_SENSE", "PATHS_SPEED", "QposBounds", "RUNNING", "Recorder", "Schedule", "SoftLimits", "STATUS_NAMES",
     "TERMINATED", "TendonPaths", "TERMINATIONS", "WARNED", "apply_forces", "apply_tension",
     "check_termination", "control", "force_list", "path_speeds", "record_paths", "sense_paths",
@@ -118,7 +117,8 @@ class Engine(NamedTuple):
 
 class MuscleModel(NamedTuple):
     """The muscles' constants: packed parameters ``p``, formulation code, method kind, and the
-    energy meter's kind (:class:`NoMeter` or :class:`EnergyMeter`)."""
+    meter's kind (:class:`myotendon.meter.NoMeter`, or
+    :class:`myotendon.energy.meter.EnergyMeter`)."""
 
     p: NDArray[np.float64]
     form: int
@@ -129,10 +129,8 @@ class MuscleModel(NamedTuple):
 class MuscleState(NamedTuple):
     """The muscles' state, updated in place: activation ``a``, fibre length ``l_ce`` [m], fibre
     velocity ``v_ce`` [m/s], the method's ``history``, ``l_mtu`` the length [m] the state was
-    solved at, ``u`` the excitation held over the current step, ``l_now`` scratch; with an
-    energy meter, ``energy`` [J] (rows: the model's rate rows, muscles as columns) spent since
-    the start, ``rate`` [W] at the last metered step and ``metered`` that step's index (``-1``
-    before the first); without one, ``energy`` and ``rate`` have no rows."""
+    solved at, ``u`` the excitation held over the current step, ``l_now`` scratch, and ``acc``
+    the meter's accumulator (:class:`myotendon.meter.MeterState`; no rows without a meter)."""
 
     a: NDArray[np.float64]
     l_ce: NDArray[np.float64]
@@ -141,9 +139,7 @@ class MuscleState(NamedTuple):
     l_mtu: NDArray[np.float64]
     u: NDArray[np.float64]
     l_now: NDArray[np.float64]
-    energy: NDArray[np.float64]
-    rate: NDArray[np.float64]
-    metered: NDArray[np.int64]
+    acc: Any
 
 
 class Recorder(NamedTuple):
@@ -172,7 +168,6 @@ PATHS_APPLY: dict[type, Any] = {}
 PATHS_RECORD: dict[type, Any] = {}
 PATHS_SPEED: dict[type, Any] = {}
 CONTROLLERS: dict[type, Any] = {}
-METERS: dict[type, Any] = {}
 FORCES: dict[type, Any] = {}
 TERMINATIONS: dict[type, Any] = {}
 
@@ -204,13 +199,6 @@ def record_paths(paths, engine, rec, row):
 def control(ctrl, k, engine, muscles, state):
     """Sensors-and-control stage: write ``state.u``, the excitations held over step ``k``.
     Returns how many of them were outside [0, 1] before clamping."""
-    raise TypeError("stages run inside compiled code")
-
-
-def meter(kind, muscles, state, k):
-    """Energy stage, after control at step ``k``: add the trapezoid from the last metered step
-    to this one to ``state.energy`` (once per step: a step metered already is skipped, so a
-    resumed run does not count its first state twice)."""
     raise TypeError("stages run inside compiled code")
 
 
@@ -248,11 +236,6 @@ def _record_paths(paths, engine, rec, row):
 @overload(control, inline="always", jit_options=STAGE_OPTIONS)
 def _control(ctrl, k, engine, muscles, state):
     return select(CONTROLLERS, ctrl, "controller")
-
-
-@overload(meter, inline="always", jit_options=STAGE_OPTIONS)
-def _meter(kind, muscles, state, k):
-    return select(METERS, kind, "energy meter")
 
 
 @overload(apply_forces, inline="always", jit_options=STAGE_OPTIONS)
@@ -427,48 +410,6 @@ def _schedule_control(ctrl, k, engine, muscles, state):
 
 
 CONTROLLERS[Schedule] = _schedule_control
-
-
-# --- energy ---------------------------------------------------------------------------------------
-
-
-class NoMeter(NamedTuple):
-    """No energy accounting (the stage compiles to nothing)."""
-
-
-class EnergyMeter(NamedTuple):
-    """Metabolic energy accumulated in the loop by ``model`` (a kind of :mod:`myotendon.energy`)
-    with per-muscle parameters ``mp`` (:attr:`myotendon.energy.MetabolicParams.packed`): the
-    rates of every term at each step's state (the excitation being the one held over the coming
-    step, as a record row has it), integrated by the trapezoidal rule, so that a run recorded at
-    every step gives the same energies as :func:`myotendon.energy.trajectory_energy` would;
-    ``dt`` [s] is the step."""
-
-    model: Any
-    mp: NDArray[np.float64]
-    dt: float
-
-
-def _no_meter(kind, muscles, state, k):
-    pass
-
-
-def _energy_meter(kind, muscles, state, k):
-    last = state.metered[0]
-    if last == k:
-        return
-    for i in range(state.a.shape[0]):
-        r = state_rate_terms(kind.model, kind.mp, muscles.p, muscles.form, i, state.u[i],
-                             state.a[i], state.l_mtu[i], state.l_ce[i], state.v_ce[i])
-        for j in range(N_ROWS):
-            if last >= 0:
-                state.energy[j, i] += 0.5 * (k - last) * kind.dt * (state.rate[j, i] + r[j])
-            state.rate[j, i] = r[j]
-    state.metered[0] = k
-
-
-METERS[NoMeter] = _no_meter
-METERS[EnergyMeter] = _energy_meter
 
 
 # --- other applied forces -----------------------------------------------------------------------
