@@ -48,7 +48,8 @@ class _Group(click.Group):
     """A group whose optional commands (``run``, from :mod:`myotendon.mujoco.cli`) are imported
     only when used, and silently absent when their module is missing."""
 
-    lazy: ClassVar[dict[str, tuple[str, str]]] = {"run": ("myotendon.mujoco.cli", "run")}
+    lazy: ClassVar[dict[str, tuple[str, str]]] = {"run": ("myotendon.mujoco.cli", "run"),
+                                                  "optimize": ("myotendon.optimize.cli", "optimize")}
 
     def list_commands(self, ctx: click.Context) -> list[str]:
         names = set(super().list_commands(ctx))
@@ -69,7 +70,7 @@ class _Group(click.Group):
         return cmd if isinstance(cmd, click.Command) else None
 
 
-_COMMAND_ORDER = {n: i for i, n in enumerate(("presets", "curves", "experiment", "simulate", "run", "demo"))}
+_COMMAND_ORDER = {n: i for i, n in enumerate(("presets", "curves", "experiment", "simulate", "run", "optimize", "demo"))}
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})

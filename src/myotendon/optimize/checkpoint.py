@@ -2,8 +2,8 @@
 generation.
 
 It holds the CMA-ES object (``cma.CMAEvolutionStrategy`` pickles whole: mean, covariance,
-step size, evolution paths, counters), the state of the random generator it samples from,
-the number of generations and evaluations done, the best candidate so far, the sizes of the
+step size, evolution paths, counters, and the driver's random generator it samples from), the
+number of generations and evaluations done, the best candidate so far, the sizes of the
 log files at that point, the run's wall time and a fingerprint of what fixes the search (a
 resumed run must have the same). It is written to a temporary file beside it and renamed over
 the old one (:func:`myotendon.files.atomic_path`): a run killed while writing leaves the
@@ -25,7 +25,7 @@ from myotendon.files import atomic_path
 
 __all__ = ["FORMAT", "State", "exists", "load", "path", "save"]
 
-FORMAT = 1
+FORMAT = 2
 """Version of the checkpoint's layout."""
 
 NAME = "state.pkl"
@@ -37,7 +37,6 @@ class State:
 
     key: str
     es: Any
-    rng: Any
     generation: int
     evaluations: int
     best: dict | None

@@ -4,12 +4,12 @@ CMA-ES is the ``cma`` package's (Hansen's reference implementation), searching t
 normalised coordinates of :mod:`myotendon.optimize.parameters` inside the bounds with its
 ``BoundTransform``. The driver adds what a long run needs:
 
-- **Seeded and isolated.** cma draws its samples from NumPy's global random generator. The
-  driver keeps that generator's state as its own: it is set before every call into cma and
-  saved after, and the caller's global state is put back, so nothing else in the process (an
-  in-process evaluation, a library) can shift the search. The same seed gives the same
-  candidates, generation by generation, whatever executor, number of workers or order of
-  completion.
+- **Seeded and self-contained.** cma samples through its ``randn`` option; the driver gives
+  it a ``numpy.random.RandomState`` of its own, seeded with ``seed``, instead of NumPy's global
+  generator. The generator lives inside the CMA-ES object, so it is pickled with it, nothing
+  else in the process (an in-process evaluation, a library) can shift the search, and the
+  caller's global random state is left alone. The same seed gives the same candidates,
+  generation by generation, whatever executor, number of workers or order of completion.
 - **Failures are values.** A candidate whose evaluation fails (exception, non-finite value,
   over its time limit, a simulation that diverged) is told to CMA-ES with ``penalty`` and is
   logged with its reason; the run goes on.
@@ -179,24 +179,6 @@ class OptimizeResult:
     resumed_from: int = 0
 
 
-@dataclass
-class _Rng:
-    state: Any
-
-
-@contextlib.contextmanager
-def _own_rng(rng: _Rng) -> Iterator[None]:
-    """Run a block with NumPy's global generator set to ``rng``'s state; save it back after
-    and restore the caller's."""
-    saved = np.random.get_state()
-    np.random.set_state(rng.state)
-    try:
-        yield
-    finally:
-        rng.state = np.random.get_state()
-        np.random.set_state(saved)
-
-
 def fingerprint(space: ParameterSpace, settings: Settings, objective_key: Any) -> str:
     """A digest of what fixes a search: parameters, seed and search settings, the objective."""
     doc = {"parameters": space.describe(), "search": settings.search_key(),
@@ -205,10 +187,11 @@ def fingerprint(space: ParameterSpace, settings: Settings, objective_key: Any) -
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _new_es(space: ParameterSpace, settings: Settings, rng: _Rng):
+def _new_es(space: ParameterSpace, settings: Settings):
     import cma
 
-    opts = {"seed": settings.seed, "bounds": list(space.bounds_internal()),
+    sampler = np.random.RandomState(settings.seed)
+    opts = {"seed": math.nan, "randn": sampler.randn, "bounds": list(space.bounds_internal()),
             "verbose": -9, "verb_disp": 0, "verb_log": 0, "maxiter": math.inf,
             **dict(settings.cma_options)}
     if settings.popsize is not None:
@@ -217,7 +200,7 @@ def _new_es(space: ParameterSpace, settings: Settings, rng: _Rng):
         # cma 4 fails ("not yet initialized") when it limits one coordinate's std to a third
         # of its bound range; in one dimension that limit is left off
         opts.setdefault("maxstd_boundrange", math.inf)
-    with _own_rng(rng), _quiet_cma():
+    with _quiet_cma():
         return cma.CMAEvolutionStrategy(np.zeros(len(space)), float(settings.sigma), opts)
 
 
@@ -274,9 +257,8 @@ def run(objective: Callable[[dict[str, float]], Any], space: ParameterSpace,
         if checkpoint.exists(out):
             raise ParameterError(f"{out} holds a run already ({checkpoint.path(out).name}); "
                                  f"resume it or choose another output folder")
-        rng = _Rng(np.random.RandomState(settings.seed).get_state())
-        es = _new_es(space, settings, rng)
-        state = checkpoint.State(key=key, es=es, rng=rng.state, generation=0, evaluations=0,
+        es = _new_es(space, settings)
+        state = checkpoint.State(key=key, es=es, generation=0, evaluations=0,
                                  best=None, log_sizes={}, elapsed=0.0, stop="")
         state.log_sizes = {"generations": gen_log.create(), "evaluations": eval_log.create()}
         checkpoint.save(out, state)
@@ -295,17 +277,16 @@ def run(objective: Callable[[dict[str, float]], Any], space: ParameterSpace,
     info = RunInfo(settings=settings, executor=executor, out=out, started=time.monotonic(),
                    start_generation=state.generation, elapsed0=state.elapsed)
     records: list[Generation] = []
-    rng = _Rng(state.rng)
     es = state.es
     stop = state.stop or _budget_stop(state, settings)
     while not stop:
         t0 = time.monotonic()
-        with _own_rng(rng), _quiet_cma():
+        with _quiet_cma():
             z = es.ask()
         x = [space.from_internal(zi) for zi in z]
         evaluations = executor.evaluate([space.as_dict(xi) for xi in x])
         f = [e.value if e.ok else float(settings.penalty) for e in evaluations]
-        with _own_rng(rng), _quiet_cma():
+        with _quiet_cma():
             es.tell(z, f)
         gen = state.generation + 1
         seconds = time.monotonic() - t0
@@ -321,7 +302,6 @@ def run(objective: Callable[[dict[str, float]], Any], space: ParameterSpace,
             _write_best(out, state.best, space, meta, write_best)
         state.generation, state.evaluations = gen, state.evaluations + len(x)
         state.elapsed += seconds
-        state.rng = rng.state
         state.es = es
         stop = _stop(es, state, settings)
         state.stop = stop if not stop.startswith("budget") else ""
