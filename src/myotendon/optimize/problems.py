@@ -115,7 +115,7 @@ def suggest(name: str, known: Sequence[str]) -> str:
     >>> suggest("gian", ["gain", "u0"])
     "; did you mean 'gain'?"
     """
-    near = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    near = difflib.get_close_matches(name, list(known), n=1, cutoff=0.5)
     return f"; did you mean {near[0]!r}?" if near else ""
 
 
