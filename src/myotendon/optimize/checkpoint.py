@@ -71,9 +71,11 @@ def load(directory: str | os.PathLike[str]) -> State | None:
     import cma
 
     d = Path(directory)
-    stem, suffix = Path(NAME).stem, Path(NAME).suffix
-    for leftover in d.glob(f".{stem}.*{suffix}"):
-        leftover.unlink(missing_ok=True)
+    for stem, suffix in (("state", ".pkl"), ("best", ".toml"), ("generations", ".json"),
+                         ("evaluations", ".json"), ("generations", ".csv"),
+                         ("evaluations", ".csv"), ("convergence", ".png"), ("index", ".html")):
+        for leftover in d.glob(f".{stem}.*{suffix}"):  # temporary names of atomic writes
+            leftover.unlink(missing_ok=True)
     p = path(d)
     if not p.is_file():
         return None
