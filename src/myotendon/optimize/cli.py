@@ -15,7 +15,7 @@ import click
 
 __all__ = ["SCENARIOS", "optimize", "scenario_path"]
 
-SCENARIOS = ("hold_arm",)
+SCENARIOS = ("hold_arm", "walker_2006")
 """Scenarios shipped in ``myotendon/data/scenarios``, usable by name."""
 
 _EPILOG = """
@@ -28,7 +28,7 @@ Examples:
 
 \b
 SCENARIO is a TOML file (see docs/optimize.md) or the name of a shipped scenario
-(hold_arm). Prints one line per generation (best, median, sigma, evaluations per second,
+(hold_arm, walker_2006). Prints one line per generation (best, median, sigma, evaluations per second,
 time left) and writes into DIR: generations.csv, evaluations.csv (each with a JSON file of
 units), best.toml, state.pkl (the checkpoint, replaced after every generation),
 convergence.png, the problem's figures of the best candidate and index.html.

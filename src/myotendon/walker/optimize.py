@@ -1,0 +1,207 @@
+"""The ``walker`` problem of :mod:`myotendon.optimize`: reflex gains of the GH2010 walker.
+
+A candidate sets some of the reflex gains (:data:`myotendon.control.gh2010.GAIN_NAMES`, the
+others keep the base set's values) and the initial forward ``speed``; the walker walks for
+``duration`` seconds or until it falls, and these objective terms measure the walk (all are
+minimised):
+
+====================  =========  ==============================================================
+term                  unit       what it is
+====================  =========  ==============================================================
+time_lost             s          ``duration - t_end``: 0 for a walk that lasted, the time it fell
+                                 short otherwise
+speed_error           m/s        ``|speed - target_speed|``, the speed over the steady strides
+                                 (the whole run's distance per time when there are too few)
+cost_of_transport     J/(kg m)   gross metabolic energy (``energy_model``, basal included) per
+                                 body mass and distance walked (:data:`COT_NO_WALK` when the
+                                 walker did not get ``MIN_DISTANCE`` forward)
+effort                1          mean over time and muscles of the cubed activation
+lean_sd               deg        standard deviation of the trunk lean over the steady strides
+peak_grf              BW         mean over strides of each stride's peak vertical ground force
+====================  =========  ==============================================================
+
+A fall is a result, not a failure: it costs ``time_lost`` (weight it high). A run that diverges
+fails with the simulation's message. Distance alone is exploited by leaning forward and running
+(a prototype reached 24 degrees at 1.9 m/s), and a fixed horizon is overfitted (a fall just after
+it): the shipped scenario (``walker_2006``) weights a speed target and the cost of transport,
+and scores each candidate by the worse of two horizons and a push (``docs/optimize.md``).
+
+The kind registers itself with :mod:`myotendon.optimize` through the package's entry point
+(``myotendon.problems``: ``walker``), so the optimiser never imports the walker.
+
+>>> from pathlib import Path
+>>> problem = WALKER.build({**WALKER.settings, "duration": 1.0}, Path("."))
+>>> problem.parameter_names()[:3]
+['S0', 'S0_VAS', 'G_VAS']
+>>> outcome = problem.evaluate({"G_SOL": 1.2})
+>>> outcome.failure, round(outcome.terms["time_lost"], 3)
+('', 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from myotendon.control.gh2010 import GAIN_NAMES, GAIN_SETS, load_gains
+from myotendon.errors import ParameterError
+from myotendon.files import atomic_path
+from myotendon.optimize.problems import Outcome, ProblemKind, Term, suggest
+
+__all__ = ["COT_NO_WALK", "MIN_DISTANCE", "WALKER", "WalkerProblem"]
+
+MIN_DISTANCE = 0.5
+"""Distance [m] below which a walk has no meaningful cost of transport."""
+
+COT_NO_WALK = 100.0
+"""Cost of transport [J/(kg m)] given to a walk that did not get :data:`MIN_DISTANCE` forward
+(about 30 times a human's)."""
+
+TERMS = (
+    Term("time_lost", "s", "duration - t_end (0 when the walk lasted)"),
+    Term("speed_error", "m/s", "|walking speed - target_speed|"),
+    Term("cost_of_transport", "J/(kg m)", "gross metabolic energy per body mass and distance"),
+    Term("effort", "1", "mean cubed activation over time and muscles"),
+    Term("lean_sd", "deg", "standard deviation of the trunk lean over the steady strides"),
+    Term("peak_grf", "BW", "mean per-stride peak vertical ground force"),
+)
+
+SETTINGS: dict[str, Any] = {
+    "gains": "2006", "ground": "geyer", "dt": 0.001, "speed": 1.3, "duration": 10.0,
+    "target_speed": 1.3, "pushes": [], "energy_model": "wang2012", "record_every": 0.005,
+}
+
+
+def _number(where: str, value: Any, low: float = -math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(f"{where} must be a finite number, got {value!r}")
+    if value < low:
+        raise ParameterError(f"{where} must be >= {low:g}, got {value!r}")
+    return float(value)
+
+
+class WalkerProblem:
+    """The ``walker`` problem with fixed settings (see the module docstring)."""
+
+    def __init__(self, settings: Mapping[str, Any], base: Path):
+        s = dict(settings)
+        gains = s["gains"]
+        if isinstance(gains, str) and gains not in GAIN_SETS:
+            gains = str(base / gains)
+        self.base_gains = load_gains(gains)
+        self.gains_source = s["gains"]
+        self.ground = s["ground"]
+        self.dt = _number("settings.dt", s["dt"], 0.0)
+        self.speed = _number("settings.speed", s["speed"])
+        self.duration = _number("settings.duration", s["duration"], 0.0)
+        self.target_speed = _number("settings.target_speed", s["target_speed"], 0.0)
+        self.record_every = _number("settings.record_every", s["record_every"], 0.0)
+        self.pushes = [tuple(_number(f"settings.pushes[{i}]", v) for v in p)
+                       for i, p in enumerate(_push_list(s["pushes"]))]
+        from myotendon.energy import model
+
+        self.energy_model = model(s["energy_model"])
+        self._names = [*GAIN_NAMES, "speed"]
+
+    def parameter_names(self) -> list[str]:
+        return list(self._names)
+
+    def terms(self) -> Sequence[Term]:
+        return TERMS
+
+    def gains(self, params: Mapping[str, float]) -> dict[str, float]:
+        """The whole gain set of a candidate: the base set with the candidate's gains."""
+        unknown = [k for k in params if k not in self._names]
+        if unknown:
+            raise ParameterError(f"{unknown[0]!r} is not a parameter of the walker problem"
+                                 f"{suggest(unknown[0], self._names)}")
+        return {**self.base_gains, **{k: float(v) for k, v in params.items() if k != "speed"}}
+
+    def walk(self, params: Mapping[str, float]):
+        """The walk of a candidate (a :class:`~myotendon.walker.gait.WalkResult`)."""
+        from myotendon.walker.run import walk
+
+        gains = self.gains(params)
+        return walk(self.duration, gains={"gains": gains}, ground=self.ground, dt=self.dt,
+                    speed=float(params.get("speed", self.speed)), pushes=self.pushes,
+                    record_every=self.record_every)
+
+    def evaluate(self, params: Mapping[str, float]) -> Outcome:
+        res = self.walk(params)
+        if res.status < 0:
+            return Outcome({}, failure=res.message)
+        m = res.metrics
+        distance = float(m["distance"])
+        speed = m["speed"] if np.isfinite(m["speed"]) else distance / max(res.t_end, 1e-9)
+        terms = {
+            "time_lost": max(0.0, self.duration - float(res.t_end)),
+            "speed_error": abs(float(speed) - self.target_speed),
+            "cost_of_transport": self.cost_of_transport(res),
+            "effort": float(np.mean(res.muscles["a"] ** 3)),
+            "lean_sd": float(m["trunk_lean_sd"]) if np.isfinite(m["trunk_lean_sd"])
+            else float(np.degrees(np.std(res.lean))),
+            "peak_grf": float(m["peak_vertical_grf"]) if np.isfinite(m["peak_vertical_grf"])
+            else float(res.grf[:, :, 1].max() / _body_weight()),
+        }
+        return Outcome(terms, info={"t_end": float(res.t_end), "distance": distance,
+                                    "speed": float(speed)})
+
+    def cost_of_transport(self, res) -> float:
+        """Gross cost of transport [J/(kg m)] of a walk, from its recorded muscle states."""
+        from myotendon import energy
+        from myotendon.walker.model import M_BODY, WalkerModel
+
+        distance = float(res.metrics["distance"])
+        if distance < MIN_DISTANCE:
+            return COT_NO_WALK
+        muscles = WalkerModel().muscles
+        rate = energy.state_rates(self.energy_model, muscles,
+                                  energy.MetabolicParams.for_muscles(muscles),
+                                  u=res.muscles["u"], a=res.muscles["a"],
+                                  l_mtu=res.muscles["l_mtu"], l_ce=res.muscles["l_ce"],
+                                  v_ce=res.muscles["v_ce"])["total"]
+        joules = float(np.sum(energy.integrate_rates(res.t, rate)))
+        joules += energy.basal_rate(self.energy_model, M_BODY) * float(res.t[-1] - res.t[0])
+        return energy.cost_of_transport(joules, body_mass=M_BODY, distance=distance)
+
+
+def _body_weight() -> float:
+    from myotendon.walker.gait import BW
+
+    return BW
+
+
+def _push_list(value: Any) -> list[Sequence[Any]]:
+    if not isinstance(value, (list, tuple)) or not all(
+            isinstance(p, (list, tuple)) and len(p) == 3 for p in value):
+        raise ParameterError(f"settings.pushes must be a list of [force N, start s, duration s], "
+                             f"got {value!r}")
+    return list(value)
+
+
+def _export(problem: WalkerProblem, params: Mapping[str, float], directory: Path) -> list[Path]:
+    """``best_gains.toml``: the best candidate's whole gain set, a file ``myotendon walk
+    --gains`` reads."""
+    gains = problem.gains(params)
+    lines = ["# Reflex gains found by myotendon optimize (problem walker), every gain given.",
+             f"# Initial speed of the best walk: {float(params.get('speed', problem.speed))!r} m/s",
+             "", "[gains]"] + [f"{name} = {gains[name]!r}" for name in GAIN_NAMES]
+    path = Path(directory) / "best_gains.toml"
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return [path]
+
+
+WALKER = ProblemKind(
+    name="walker",
+    description="The GH2010 reflex walker: reflex gains and start speed, scored by its walk.",
+    settings=SETTINGS,
+    build=lambda settings, base: WalkerProblem(settings, base),
+    doc=__doc__ or "",
+    export=_export,
+)
+"""The problem kind (registered through the ``myotendon.problems`` entry point)."""
