@@ -12,17 +12,17 @@ A kind joins the registry in one of three ways, none of which edits this package
 
 1. ``register(kind)`` from the module that defines it (and that module imported before use);
 2. an entry point in the group ``myotendon.problems`` of the defining package's
-   ``pyproject.toml`` (``walker = "myotendon.walker.optimize:PROBLEM"``), found when a
+   ``pyproject.toml`` (``walker = "myotendon.walker.optimize:WALKER"``), found when a
    scenario names it;
 3. a scenario's ``problem = "package.module:NAME"``, imported by path.
 
 >>> kind = get("hold")
 >>> sorted(kind.settings)[:4]
 ['delay', 'dt', 'duration', 'gain']
->>> get("hodl")
+>>> get("hodl")  # doctest: +ELLIPSIS
 Traceback (most recent call last):
     ...
-myotendon.errors.ParameterError: problem 'hodl' is not a known problem kind (known: hold); did you mean 'hold'?
+myotendon.errors.ParameterError: problem 'hodl' is not a known problem kind (known: hold...); did you mean 'hold'?
 """
 
 from __future__ import annotations
