@@ -54,9 +54,9 @@ from myotendon.mujoco.stages import (  # noqa: E402
     apply_tension,
     check_termination,
     control,
-    meter,
     sense_paths,
 )
+from myotendon.meter import meter  # noqa: E402
 from myotendon.walker import walk  # noqa: E402
 from myotendon.walker.build import walker_simulator  # noqa: E402
 
@@ -102,7 +102,8 @@ def _profiled_steps(engine, paths, muscles, state, ctrl, forces, term, counters,
         t2 = _now(ts)
         counters[C_CLAMPED] += control(ctrl, k, engine, muscles, state)
         t3 = _now(ts)
-        meter(muscles.meter, muscles, state, k)
+        meter(muscles.meter, muscles.p, muscles.form, state.u, state.a, state.l_mtu, state.l_ce,
+              state.v_ce, state.acc, k)
         t4 = _now(ts)
         sense_paths(paths, engine, dt, state.l_now, state.l_mtu)
         t5 = _now(ts)

@@ -108,10 +108,10 @@ def record_row(rec, paths, engine, state, row, k):
         rec.l_mtu[row, i] = state.l_mtu[i]
     for j in range(rec.userdata.shape[1]):
         rec.userdata[row, j] = engine.userdata[j]
-    if rec.energy.shape[0] > 0 and state.energy.shape[0] > 0:
-        total = state.energy.shape[0] - 1
+    if rec.energy.shape[0] > 0 and state.acc.energy.shape[0] > 0:
+        total = state.acc.energy.shape[0] - 1  # an energy meter's last row: each muscle's total
         for i in range(rec.energy.shape[1]):
-            rec.energy[row, i] = state.energy[total, i]
+            rec.energy[row, i] = state.acc.energy[total, i]
     record_paths(paths, engine, rec, row)
 
 
@@ -189,7 +189,8 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
             return
         cond = check_termination(term, engine, k)
         counters[C_CLAMPED] += control(ctrl, k, engine, muscles, state)
-        meter(muscles.meter, muscles, state, k)
+        meter(muscles.meter, muscles.p, muscles.form, state.u, state.a, state.l_mtu, state.l_ce,
+              state.v_ce, state.acc, k)
         if cond >= 0 or k % rec.every == 0:
             row = counters[C_ROW]
             if row < rec.step.shape[0]:
