@@ -351,7 +351,9 @@ def test_the_metabolic_model_is_selectable_and_metering_does_not_change_the_walk
     sim = walker_simulator(energy="bhargava2004")
     assert type(sim.energy_model).__name__ == "Bhargava2004"
     # the walker's muscles take Wang's slow-twitch fractions by name, legs alike
-    slow = dict(zip(sim.model.names, sim.energy_params.slow_twitch))
+    from myotendon.energy.params import M_SLOW
+
+    slow = dict(zip(sim.model.names, sim.meter.mp[M_SLOW]))
     assert slow["SOL_l"] == slow["SOL_r"] == 0.81 and slow["HAM_r"] == 0.44
 
 
