@@ -5,7 +5,9 @@ library to report on it), drawn in one style (:mod:`~myotendon.viz.style`):
 
 - :mod:`~myotendon.viz.plot`: muscles, element curves, trajectories and the experiments;
 - :mod:`~myotendon.viz.coupled`: a coupled MuJoCo run (joint angles, forces, fibre lengths,
-  moment arms) and :mod:`~myotendon.viz.animate`, its GIF;
+  moment arms) and :mod:`~myotendon.viz.animate`, its 2-D GIF;
+- :mod:`~myotendon.viz.render`: videos of any coupled run or walk (MP4, GIF) rendered by
+  MuJoCo offscreen;
 - :mod:`~myotendon.viz.report`: the writers of the command line (CSV + PNG + JSON summary into
   a folder) and the demo's ``index.html``; :mod:`~myotendon.viz.arm_demo`, the arm of the demo.
 
