@@ -148,3 +148,55 @@ def test_resample_interpolates_and_renormalizes_quaternions():
 def test_frame_ms_keeps_the_clock():
     ms = R._frame_ms(300, 30.0)
     assert sum(ms) == 10000 and set(ms) <= {30, 40}
+
+
+# --- the command line ----------------------------------------------------------------------
+
+
+def test_run_video_writes_the_rendered_video_and_says_how(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from myotendon.cli.run import run
+
+    res = CliRunner().invoke(run, ["hanging_mass", "--duration", "0.2", "--video", "mass.gif",
+                                   "--video-fps", "10", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    video = json.loads((tmp_path / "summary.json").read_text())["video"]
+    if video["backend"] == "2-D":
+        pytest.skip(f"no OpenGL back end here: {video['note']}")
+    assert video["file"] == "mass.gif" and video["frames"] == 3
+    assert len(_frames(tmp_path / "mass.gif")) == 3
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--video", "sub/x.mp4"], "must be a file name ending in .mp4 or .gif"),
+    (["--video", "x.avi"], "must be a file name ending in .mp4 or .gif"),
+    (["--video", "animation.gif", "--gif"], "another file the command writes"),
+    (["--video", "x.gif", "--video-speed", "0"], "video-speed"),
+])
+def test_run_video_bad_options_are_usage_errors(tmp_path, args, match):
+    from click.testing import CliRunner
+
+    from myotendon.cli.run import run
+
+    res = CliRunner().invoke(run, ["hanging_mass", "--duration", "0.1", *args, "--out",
+                                   str(tmp_path / "o")])
+    assert res.exit_code == 2 and match in res.output, res.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_view_without_a_display_says_so(monkeypatch):
+    from click.testing import CliRunner
+
+    from myotendon.cli.view import display_missing, view
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    res = CliRunner().invoke(view, ["planar_arm", "--excitation", "0.1"])
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    assert "no display" in res.output and "--video out.mp4" in res.output
+    assert display_missing() in res.output
+    bad = CliRunner().invoke(view, ["planar_arm", "--excitation", "1.5"])
+    assert bad.exit_code == 2 and "must be in [0, 1]" in bad.output

@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("myotendon.cli.simulate", "simulate"),
     "run": ("myotendon.cli.run", "run"),
     "walk": ("myotendon.walker.cli", "walk"),
+    "view": ("myotendon.cli.view", "view"),
     "demo": ("myotendon.cli.demo", "demo"),
 }
 """Subcommand name -> (module, attribute), in the order ``--help`` lists them."""

@@ -30,6 +30,7 @@ _EXAMPLE = """
 \b
 Examples:
   myotendon run planar_arm --excitation 0.2 --duration 2 --gif --out results/planar_arm
+  myotendon run planar_arm --excitation 0.2 --duration 2 --video arm.mp4 --out results/arm
   myotendon run hanging_mass --excitation u.csv --duration 1 --out results/mass
   myotendon run arm.xml --muscles arm.toml --key rest --duration 1 --out results/mine
 
@@ -47,7 +48,11 @@ times; its time column must cover 0 .. duration (one row: held throughout).
 Writes into DIR: joints.csv, muscles.csv, moment_arms.csv (each with its metadata in a
 .json file of the same name), the same as OpenSim .sto files,
 joint_angles.png, muscle_forces.png, fibre_lengths.png, moment_arms.png and summary.json
-(the settings, the status and a digest of the run, with units); --gif adds animation.gif.
+(the settings, the status and a digest of the run, with units); --gif adds animation.gif
+(2-D, Matplotlib), --video NAME.mp4 or NAME.gif a video rendered by MuJoCo (3-D, muscles
+coloured by activation, --video-speed 0.25 shows it four times slower; MP4 needs
+pip install 'myotendon[video]'). Where no OpenGL back end works (a display, EGL, OSMesa),
+the video falls back to the 2-D animation and the command says which library is missing.
 A run that diverges writes nothing and exits with 1, saying when and what to change.
 """
 
@@ -106,9 +111,16 @@ def _excitation(text: str) -> float | str:
               help="Start from this keyframe of the model (default: its qpos0, at rest).")
 @click.option("--gif/--no-gif", default=False, show_default=True,
               help="Also write animation.gif (planar models look best).")
+@click.option("--video", metavar="NAME.mp4|NAME.gif", default=None,
+              help="Also write a video rendered by MuJoCo into DIR (MP4 or GIF).")
+@click.option("--video-speed", type=click.FloatRange(min=0.001, max=10.0), default=1.0,
+              show_default=True, help="Simulated seconds per second of video (0.25: 4x slower).")
+@click.option("--video-fps", type=click.FloatRange(min=1.0, max=120.0), default=30.0,
+              show_default=True, help="Frames per second of the video.")
 @out_options
 def run(model: str, table: str | None, excitation: str, duration: float, dt: float | None, method: str,
-        every: int, key: str | None, gif: bool, out: Path, overwrite: bool) -> None:
+        every: int, key: str | None, gif: bool, video: str | None, video_speed: float,
+        video_fps: float, out: Path, overwrite: bool) -> None:
     """Simulate MODEL with its muscles coupled to MuJoCo.
 
     Every muscle starts in static equilibrium at the initial pose (the model's qpos0, or
@@ -119,7 +131,9 @@ def run(model: str, table: str | None, excitation: str, duration: float, dt: flo
     if not table_path.is_file():
         raise click.BadParameter(f"muscle table {str(table_path)!r} does not exist", param_hint="'--muscles'")
     exc = _excitation(excitation)
-    check_out(out, FILES, overwrite)
+    video_name = check_video(video, taken=("animation.gif",) if gif else ())
+    check_out(out, FILES + ((video_name, Path(video_name).with_suffix(".gif").name) if video_name else ()),
+              overwrite)
 
     import numpy as np
 
@@ -153,11 +167,32 @@ def run(model: str, table: str | None, excitation: str, duration: float, dt: flo
     from myotendon.viz.report import write_run
 
     with writing(out):
-        paths = write_run(mm, result, out, settings=settings, gif=gif, progress=gif)
+        paths = write_run(mm, result, out, settings=settings, gif=gif, progress=True,
+                          video=video_name, video_options={"speed": video_speed, "fps": video_fps})
     if note:
         click.echo(note)
     _print_summary(result)
     written(paths, out)
+
+
+def check_video(video: str | None, taken: tuple[str, ...] = ()) -> str | None:
+    """``--video``: a file name (no folder) ending in .mp4 or .gif, whose encoder is here, and
+    none of the names in ``taken`` (the command's other files)."""
+    if video is None:
+        return None
+    from myotendon.viz.render import FORMATS, video_encoder_missing
+
+    hint = "'--video'"
+    if Path(video).name != video or Path(video).suffix.lower() not in FORMATS:
+        raise click.BadParameter(f"must be a file name ending in .mp4 or .gif (written into --out), "
+                                 f"got {video!r}", param_hint=hint)
+    if video in taken:
+        raise click.BadParameter(f"{video!r} is the name of another file the command writes; "
+                                 "choose another name", param_hint="'--video'")
+    missing = video_encoder_missing(video)
+    if missing:
+        raise click.BadParameter(missing, param_hint=hint)
+    return video
 
 
 def _warn_explicit_at_low_activation(method: str, u) -> None:

@@ -69,8 +69,9 @@ def flex_extend_excitation(names: Sequence[str], *, baseline: float = 0.02,
 def arm_demo(out_dir: pathlib.Path, progress: bool = False) -> list[tuple[str, str, list[str]]]:
     """Run the planar arm with the flex-then-extend pattern and write it as ``myotendon run``
     writes a run (:func:`myotendon.viz.report.write_run`: CSV with JSON sidecars, ``.sto``,
-    the four figures, ``animation.gif`` and ``summary.json``) into ``out_dir`` (created if
-    needed). Returns ``(figure file relative to out_dir, one-sentence caption, data files)``
+    the four figures, ``animation.gif``, the video ``arm.mp4`` rendered by MuJoCo (``arm_3d.gif``
+    without the extra ``video``; where no OpenGL back end works, neither: the 2-D animation
+    stands alone) and ``summary.json``) into ``out_dir`` (created if needed). Returns ``(figure file relative to out_dir, one-sentence caption, data files)``
     for each figure.
     """
     from myotendon.mujoco.model import load_builtin
@@ -87,8 +88,12 @@ def arm_demo(out_dir: pathlib.Path, progress: bool = False) -> list[tuple[str, s
     settings = {"model": "planar_arm (built in)", "excitation": "flex_extend_excitation (0.3-1.5 s "
                 "flexors 0.10, 1.5-2.7 s triceps 0.15, baseline 0.02)", "duration": DEMO_DURATION,
                 "key": DEMO_KEY}
+    from myotendon.viz.render import video_encoder_missing
+
+    video = "arm_3d.gif" if video_encoder_missing("arm.mp4") else "arm.mp4"
     paths = write_run(arm, result, out, settings=settings, gif=True, gif_frames=56,
-                      gif_title="planar arm: flex, then extend the elbow", progress=progress)
+                      gif_title="planar arm: flex, then extend the elbow", progress=progress,
+                      video=video, video_options={"fps": 25.0, "width": 640, "height": 480})
     data = [p.name for p in paths if p.suffix in (".csv", ".sto", ".json")]
     captions = {
         "joint_angles.png":
@@ -109,5 +114,13 @@ def arm_demo(out_dir: pathlib.Path, progress: bool = False) -> list[tuple[str, s
         "animation.gif":
             ("Animation of the planar arm flexing then extending its elbow: bones in grey, muscle "
              "paths coloured by activation (blue relaxed, red the most active)."),
+        video:
+            ("The same run rendered by MuJoCo (myotendon run ... --video arm.mp4), in real time: "
+             "the muscles' tendons coloured by activation on the scale of the legend, the time "
+             "stamp at the top left."),
     }
+    import json
+
+    if json.loads((out / "summary.json").read_text()).get("video", {}).get("backend") == "2-D":
+        captions.pop(video, None)  # no OpenGL back end: the video is the 2-D animation again
     return [(p.name, captions[p.name], data) for p in paths if p.name in captions]

@@ -525,9 +525,13 @@ def _draw(job: dict[str, Any]) -> tuple[str | None, list[str]]:
 
 
 def _why(backend: str, error: str) -> str:
+    """One clause: the back end, what it needs, and (when no library is plainly missing) the
+    start of its error."""
     missing = _missing_library(backend)
     needs = LIBRARIES.get(backend, f"MUJOCO_GL={backend}")
-    return f"{backend}: {missing or 'no context'} (needs {needs}){': ' + error if error and not missing else ''}"
+    error = error.split("\n")[0]
+    error = error if len(error) <= 90 else error[:87] + "..."
+    return f"{backend}: {missing or 'no context'}, needs {needs}" + (f" [{error}]" if error and not missing else "")
 
 
 # --- render ----------------------------------------------------------------------------------

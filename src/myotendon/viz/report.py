@@ -165,11 +165,15 @@ def run_summary(result, settings: dict[str, Any] | None = None) -> dict[str, Any
 
 
 def write_run(model, result, out: Path, *, settings: dict[str, Any] | None = None, gif: bool = False,
-              gif_frames: int = 80, gif_title: str | None = None, progress: bool = False) -> list[Path]:
+              gif_frames: int = 80, gif_title: str | None = None, progress: bool = False,
+              video: str | None = None, video_options: dict[str, Any] | None = None) -> list[Path]:
     """Write a coupled run into ``out``: ``joints``, ``muscles`` and ``moment_arms`` as CSV (each
     with its JSON sidecar) and OpenSim ``.sto``, the figures of :mod:`myotendon.viz.coupled`,
-    ``animation.gif`` if ``gif``, and ``summary.json`` (:func:`run_summary`) last; every file
-    through a temporary name and a rename. Returns the paths written."""
+    ``animation.gif`` if ``gif``, the video ``video`` (a file name, ``.mp4`` or ``.gif``,
+    :func:`myotendon.viz.render.render` with ``video_options``) and ``summary.json``
+    (:func:`run_summary`) last; every file through a temporary name and a rename. Returns the
+    paths written. Where no OpenGL back end works the video is the 2-D animation (a GIF) and
+    ``summary.json``'s ``video`` entry says why."""
     from myotendon.viz.coupled import save_figures
 
     out.mkdir(parents=True, exist_ok=True)
@@ -181,7 +185,17 @@ def write_run(model, result, out: Path, *, settings: dict[str, Any] | None = Non
         animate(model, result, out / "animation.gif", max_frames=gif_frames, title=gif_title,
                 progress=progress)
         paths.append(out / "animation.gif")
+    rendered = None
+    if video:
+        from myotendon.viz.render import render
+
+        rendered = render(result, out / video, model=model, progress=progress,
+                          **(video_options or {}))
+        paths.append(rendered.path)
     summary = run_summary(result, settings)
+    if rendered is not None:
+        summary["video"] = {"file": rendered.path.name, "frames": rendered.frames,
+                            "fps": rendered.fps, "backend": rendered.backend, "note": rendered.note}
     summary["files"] = [p.name for p in paths] + ["summary.json"]
     write_json(out / "summary.json", summary)
     paths.append(out / "summary.json")
@@ -427,7 +441,7 @@ _CSS = """
 body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; max-width: 1180px; margin: 2em auto;
        padding: 0 1em; color: #222; line-height: 1.45; }
 h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 2em; }
-figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
+figure { margin: 1.5em 0; } figure img, figure video { max-width: 100%; border: 1px solid #eee; }
 figcaption { font-size: 0.95em; color: #333; max-width: 60em; }
 table { border-collapse: collapse; font-size: 0.92em; } td, th { padding: 0.25em 0.8em; border-bottom: 1px solid #eee; }
 th { text-align: left; } .ok { color: #1a7f37; font-weight: bold; } .fail { color: #c62828; font-weight: bold; }
@@ -443,7 +457,8 @@ def _inline(text: str) -> str:
 
 
 def write_index(path: Path, sections: Sequence[_Section], checks: Sequence[Sequence[Any]], seconds: float) -> None:
-    """The self-contained report: relative links to the figures, a caption under each."""
+    """The self-contained report: relative links to the figures (MP4 videos as HTML5
+    ``<video>``), a caption under each."""
     esc = html.escape
     parts = [
         "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
@@ -464,7 +479,10 @@ def write_index(path: Path, sections: Sequence[_Section], checks: Sequence[Seque
         parts.append(f"<h2>{esc(sec.title)}</h2><p>{_inline(sec.intro)}</p>")
         for rel, caption, data in sec.figures:
             links = ", ".join(f"<a href='{esc(f)}'>{esc(f)}</a>" for f in data)
-            parts.append(f"<figure><a href='{esc(rel)}'><img src='{esc(rel)}' alt='{esc(rel)}'></a>"
+            shown = (f"<video src='{esc(rel)}' controls autoplay muted loop playsinline "
+                     f"preload='auto'>{esc(rel)}</video>" if rel.lower().endswith(".mp4")
+                     else f"<a href='{esc(rel)}'><img src='{esc(rel)}' alt='{esc(rel)}'></a>")
+            parts.append(f"<figure>{shown}"
                          f"<figcaption>{esc(caption)}"
                          + (f"<br><span class='files'>Data: {links}</span>" if links else "")
                          + "</figcaption></figure>")

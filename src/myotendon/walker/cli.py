@@ -24,7 +24,8 @@ GAINS is a shipped set (2006: H. Geyer's control script; paper: the published va
 TOML gain file: a [gains] table, optionally with  base = "2006"  to change only some gains.
 A fall ends the walk (exit status 0, the condition is reported); writes into DIR:
 walk.csv (+ walk.json, units and settings), walk.sto, metrics.json, gait_grf.png,
-gait_angles.png, gait_activations.png and walk.gif.
+gait_angles.png, gait_activations.png and walk.gif; --video walk.mp4 (or .gif) adds a video
+rendered by MuJoCo, the camera following the walker (the 2-D GIF where no OpenGL back end works).
 """
 
 
@@ -63,13 +64,22 @@ def _push(text: str) -> tuple[float, float, float]:
               help="Write the stick-figure animation.")
 @click.option("--loop", type=click.Choice(["compiled", "python"]), default="compiled",
               show_default=True, help="Time loop (python: the slow reference).")
-def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures, gif, loop):
+@click.option("--video", metavar="NAME.mp4|NAME.gif", default=None,
+              help="Also write a video rendered by MuJoCo into the --out folder.")
+def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures, gif, loop, video):
     """Walk the Geyer & Herr 2010 reflex biped and report its gait."""
     from myotendon.errors import MyotendonError
     from myotendon.walker.run import describe
     from myotendon.walker.run import walk as run_walk
 
     parsed = [_push(p) for p in pushes]
+    if video is not None:
+        from myotendon.cli.run import check_video
+
+        video = check_video(video, taken=("walk.gif",) if figures and gif else ())
+        if out is None:
+            raise click.BadParameter("needs --out (the folder the video is written into)",
+                                     param_hint="'--video'")
     try:
         res = run_walk(duration, gains=gains, ground=ground, dt=dt, speed=speed,
                        pushes=parsed, record_every=record_every, loop=loop,
@@ -77,6 +87,11 @@ def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures,
     except MyotendonError as e:
         raise click.ClickException(str(e)) from None
     click.echo(describe(res))
+    if video is not None:
+        from myotendon.viz.render import render
+
+        rendered = render(res, out / video, progress=True)
+        click.echo(f"video: {rendered.path.name} ({rendered.frames} frames, {rendered.backend})")
     if out is not None:
         click.echo(f"wrote {out}/")
     if res.status < 0:
