@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("myotendon.cli.run", "run"),
     "walk": ("myotendon.walker.cli", "walk"),
     "view": ("myotendon.cli.view", "view"),
+    "optimize": ("myotendon.optimize.cli", "optimize"),
     "demo": ("myotendon.cli.demo", "demo"),
 }
 """Subcommand name -> (module, attribute), in the order ``--help`` lists them."""
