@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("myotendon.cli.simulate", "simulate"),
     "run": ("myotendon.cli.run", "run"),
     "walk": ("myotendon.walker.cli", "walk"),
+    "view": ("myotendon.cli.view", "view"),
     "optimize": ("myotendon.optimize.cli", "optimize"),
     "demo": ("myotendon.cli.demo", "demo"),
 }

@@ -25,7 +25,9 @@ TOML gain file: a [gains] table, optionally with  base = "2006"  to change only 
 A fall ends the walk (exit status 0, the condition is reported); writes into DIR:
 walk.csv (+ walk.json, units and settings), walk.sto, metrics.json, gait_grf.png,
 gait_angles.png, gait_activations.png, gait_metabolic.png and walk.gif. The gross metabolic
-cost of transport is metered in the loop (--energy, Wang 2012 by default).
+cost of transport is metered in the loop (--energy, Wang 2012 by default); --video walk.mp4
+(or .gif) adds a video rendered by MuJoCo, the camera following the walker (the 2-D GIF where
+no OpenGL back end works).
 """
 
 
@@ -67,14 +69,23 @@ def _push(text: str) -> tuple[float, float, float]:
               help="Metabolic model metered in the loop (none: no cost of transport).")
 @click.option("--loop", type=click.Choice(["compiled", "python"]), default="compiled",
               show_default=True, help="Time loop (python: the slow reference).")
+@click.option("--video", metavar="NAME.mp4|NAME.gif", default=None,
+              help="Also write a video rendered by MuJoCo into the --out folder.")
 def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures, gif, energy,
-         loop):
+         loop, video):
     """Walk the Geyer & Herr 2010 reflex biped and report its gait."""
     from myotendon.errors import MyotendonError
     from myotendon.walker.run import describe
     from myotendon.walker.run import walk as run_walk
 
     parsed = [_push(p) for p in pushes]
+    if video is not None:
+        from myotendon.cli.run import check_video
+
+        video = check_video(video, taken=("walk.gif",) if figures and gif else ())
+        if out is None:
+            raise click.BadParameter("needs --out (the folder the video is written into)",
+                                     param_hint="'--video'")
     try:
         res = run_walk(duration, gains=gains, ground=ground, dt=dt, speed=speed,
                        pushes=parsed, record_every=record_every, loop=loop,
@@ -83,6 +94,11 @@ def walk(gains, ground, duration, dt, speed, pushes, record_every, out, figures,
     except MyotendonError as e:
         raise click.ClickException(str(e)) from None
     click.echo(describe(res))
+    if video is not None:
+        from myotendon.viz.render import render
+
+        rendered = render(res, out / video, progress=True)
+        click.echo(f"video: {rendered.path.name} ({rendered.frames} frames, {rendered.backend})")
     if out is not None:
         click.echo(f"wrote {out}/")
     if res.status < 0:
