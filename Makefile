@@ -11,6 +11,9 @@ $(STAMP): pyproject.toml Makefile
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	# myo-sim's models for the conversion tests: without its dependencies, since its pin
+	# (mujoco<4) would replace our MuJoCo; its model builders run on MuJoCo 4 (tested)
+	$(BIN)/python -m pip install --quiet --no-deps 'myo-sim>=0.2.3'
 	touch $(STAMP)
 
 demo: $(STAMP)

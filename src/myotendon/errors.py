@@ -61,3 +61,8 @@ def warn_physical(message: str) -> None:
 def bad(name: str, constraint: str, value: object) -> ParameterError:
     """Build the standard message: ``bad("l_opt", "> 0", -1)`` -> ``l_opt must be > 0, got -1``."""
     return ParameterError(f"{name} must be {constraint}, got {value!r}")
+
+
+class ConversionWarning(UserWarning):
+    """A model's muscles were converted (``myotendon.interop``) with a fallback or a clipped
+    value for some of them; the message names them, and the conversion's report says why."""

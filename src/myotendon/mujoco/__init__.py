@@ -34,6 +34,7 @@ from myotendon.mujoco.model import (
     builtin_paths,
     load,
     load_builtin,
+    read_spec,
 )
 from myotendon.mujoco.result import SimulationResult
 from myotendon.mujoco.table import MuscleTable, load_table
@@ -41,5 +42,5 @@ from myotendon.mujoco.table import MuscleTable, load_table
 __all__ = [
     "BUILTIN", "Controller", "ModelState", "MuscleTable",
     "MusculoskeletalModel", "SimulationResult", "builtin_paths", "load", "load_builtin",
-    "load_table",
+    "load_table", "read_spec",
 ]

@@ -49,7 +49,8 @@ from myotendon.params import MuscleSet
 from myotendon.simulate import n_steps_for
 from myotendon.trajectory import Trajectory
 
-__all__ = ["BUILTIN", "LOOPS", "MusculoskeletalModel", "builtin_paths", "load", "load_builtin"]
+__all__ = ["BUILTIN", "EXISTING", "LOOPS", "MusculoskeletalModel", "builtin_paths", "load",
+           "load_builtin", "load_spec", "read_spec", "tendon_actuators"]
 
 BUILTIN: dict[str, tuple[str, str]] = {
     "hanging_mass": ("hanging_mass.xml", "hanging_mass_muscles.toml"),
@@ -77,24 +78,82 @@ def builtin_paths(name: str) -> tuple[Path, Path]:
 
 
 def load_builtin(name: str) -> MusculoskeletalModel:
-    """Load a shipped model by name: ``"hanging_mass"`` or ``"planar_arm"``."""
+    """Load a shipped model by name (a key of :data:`BUILTIN`) with its muscle table."""
     xml, table = builtin_paths(name)
     return load(xml, muscles=table)
 
 
-def load(model: str | os.PathLike[str], muscles: str | os.PathLike[str] | dict[str, Any]
-         ) -> MusculoskeletalModel:
-    """Load an MJCF model and its muscle table; add one tendon actuator per muscle.
+def read_spec(model: str | os.PathLike[str] | mujoco.MjSpec
+              ) -> tuple[mujoco.MjSpec, str, Path | None]:
+    """The model as an ``MjSpec`` of its own: ``(spec, source, builtin_table)``.
+
+    ``model`` is an MJCF file, an ``mujoco.MjSpec`` (copied: the caller's spec is never
+    changed; MuJoCo's ``MjSpec.from_file``/``from_string`` or a package that builds specs, such
+    as myo-sim's ``load_spec``, make one) or the name of a built-in model (:data:`BUILTIN`), whose
+    muscle table is then returned as ``builtin_table`` (else ``None``). A path that exists wins
+    over a built-in name.
+
+    >>> spec, source, table = read_spec("planar_arm")
+    >>> Path(source).name, table.name, len(spec.tendons)
+    ('planar_arm.xml', 'planar_arm_muscles.toml', 7)
+    """
+    if isinstance(model, mujoco.MjSpec):
+        name = model.modelname or "MjSpec"
+        return model.copy(), f"<MjSpec {name!r}>", None
+    if not isinstance(model, (str, os.PathLike)):
+        raise bad("model", "an MJCF path, a mujoco.MjSpec or a built-in model name",
+                  type(model).__name__)
+    path = Path(model)
+    builtin_table = None
+    if not path.is_file() and str(model) in BUILTIN:
+        path, builtin_table = builtin_paths(str(model))
+    if not path.is_file():
+        names = ", ".join(sorted(BUILTIN))
+        raise ParameterError(f"cannot read MJCF model {str(path)!r}: no such file (nor a "
+                             f"built-in model: {names})")
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except ValueError as e:  # MuJoCo's parser error, with file and line
+        raise ParameterError(f"{path}: MuJoCo cannot parse it: {e}") from None
+    return spec, str(path), builtin_table
+
+
+def tendon_actuators(spec: mujoco.MjSpec) -> dict[str, list[str]]:
+    """Tendon name -> the names of the actuators of ``spec`` that act on it (unnamed ones as
+    ``actuator #k``), for tendons that have any."""
+    out: dict[str, list[str]] = {}
+    for k, act in enumerate(spec.actuators):
+        if int(act.trntype) == int(mujoco.mjtTrn.mjTRN_TENDON):
+            out.setdefault(act.target, []).append(act.name or f"actuator #{k + 1}")
+    return out
+
+
+EXISTING = ("refuse", "replace")
+"""What :func:`load` does with actuators the model already has on a muscle's tendon."""
+
+
+def load(model: str | os.PathLike[str] | mujoco.MjSpec,
+         muscles: str | os.PathLike[str] | dict[str, Any] | MuscleTable | None = None,
+         *, existing: str = "refuse") -> MusculoskeletalModel:
+    """Load a MuJoCo model and its muscle table; add one tendon actuator per muscle.
 
     Parameters
     ----------
-    model : path
-        MJCF file. Its tendons (spatial through sites, optionally wrapping, or fixed) are the
-        muscle paths. It is read, never written. Its integrator must not be RK4 (MuJoCo's
-        ``mj_step1``/``mj_step2`` split, which the coupling uses, cannot run it).
-    muscles : path or dict
-        Muscle table (TOML file, or the parsed document as a dict); see
-        :mod:`myotendon.mujoco.table`.
+    model : path, mujoco.MjSpec or str
+        An MJCF file, an ``MjSpec`` (copied, never changed), or a built-in model's name
+        (:data:`BUILTIN`; see :func:`read_spec`). Its tendons (spatial through sites,
+        optionally wrapping, or fixed) are the muscle paths. A file is read, never written. Its
+        integrator must not be RK4 (MuJoCo's ``mj_step1``/``mj_step2`` split, which the
+        coupling uses, cannot run it).
+    muscles : path, dict or MuscleTable, optional
+        Muscle table (TOML file, the parsed document as a dict, or a parsed table); see
+        :mod:`myotendon.mujoco.table`. Optional only for a built-in model (its own table). To
+        turn a model's MuJoCo ``<muscle>`` actuators into muscles of ours, use
+        :func:`myotendon.interop.load` with ``muscles="convert"``.
+    existing : str
+        Actuators the model already has on a muscle's tendon would pull beside the muscle (a
+        MuJoCo ``<muscle>`` keeps its passive force even at zero control): ``"refuse"``
+        (default) raises, listing them; ``"replace"`` deletes them.
 
     Returns
     -------
@@ -104,17 +163,40 @@ def load(model: str | os.PathLike[str], muscles: str | os.PathLike[str] | dict[s
     ------
     ParameterError
         If a file cannot be read or parsed, a parameter is out of range, a muscle names a tendon
-        the model lacks, or a tendon of the model has no muscle (each message names it).
+        the model lacks, a tendon of the model has no muscle, or a muscle's tendon already has an
+        actuator and ``existing="refuse"`` (each message names it).
+
+    >>> import mujoco
+    >>> spec = mujoco.MjSpec.from_file(str(builtin_paths("planar_arm")[0]))
+    >>> load(spec, builtin_paths("planar_arm")[1]).n_muscles
+    7
     """
-    path = Path(model)
-    if not path.is_file():
-        raise ParameterError(f"cannot read MJCF model {str(path)!r}: no such file")
-    table = (table_from_dict(muscles, "<muscles dict>") if isinstance(muscles, dict)
-             else load_table(muscles))
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-    except ValueError as e:  # MuJoCo's parser error, with file and line
-        raise ParameterError(f"{path}: MuJoCo cannot parse it: {e}") from None
+    if isinstance(muscles, str) and muscles == "convert":
+        raise ParameterError("muscles='convert' is done by myotendon.interop.load(model, "
+                             "muscles='convert'); myotendon.mujoco.load takes a muscle table")
+    if existing not in EXISTING:
+        raise bad("existing", f"one of {list(EXISTING)}", existing)
+    spec, source, builtin_table = read_spec(model)
+    if muscles is None:
+        if builtin_table is None:
+            raise ParameterError(f"{source}: needs a muscle table (muscles=...), or "
+                                 f"myotendon.interop.load(model, muscles='convert') to convert "
+                                 f"its MuJoCo muscles")
+        muscles = builtin_table
+    if isinstance(muscles, MuscleTable):
+        table = muscles
+    elif isinstance(muscles, dict):
+        table = table_from_dict(muscles, "<muscles dict>")
+    else:
+        table = load_table(muscles)
+    return load_spec(spec, table, source, existing=existing)
+
+
+def load_spec(spec: mujoco.MjSpec, table: MuscleTable, source: str, *,
+              existing: str = "refuse") -> MusculoskeletalModel:
+    """:func:`load` on a spec that is the caller's to change (it gains the muscles'
+    actuators). ``source`` names the model in messages."""
+    path = source
     tendon_names = [t.name for t in spec.tendons]
     for k, name in enumerate(tendon_names):
         if not name:
@@ -125,10 +207,23 @@ def load(model: str | os.PathLike[str], muscles: str | os.PathLike[str] | dict[s
         raise ParameterError(
             f"{path}: option integrator must be Euler, implicit, implicitfast or discrete "
             f"(mj_step1/mj_step2 cannot split RK4), got RK4")
-    existing = {a.name for a in spec.actuators}
+    on_tendon = tendon_actuators(spec)
+    doubled = {t: on_tendon[t] for t in table.tendons if t in on_tendon}
+    if doubled and existing == "refuse":
+        listed = "; ".join(f"tendon {t!r}: {', '.join(a)}" for t, a in doubled.items())
+        raise ParameterError(
+            f"{path}: muscle tendons already have actuators, which would pull beside the "
+            f"muscles ({listed}); pass existing='replace' to delete them, or convert MuJoCo "
+            f"muscles with myotendon.interop.load(model, muscles='convert')")
+    if doubled:
+        tendon_trn = int(mujoco.mjtTrn.mjTRN_TENDON)
+        for act in [a for a in spec.actuators
+                    if int(a.trntype) == tendon_trn and a.target in doubled]:
+            spec.delete(act)
+    existing_names = {a.name for a in spec.actuators}
     for name, tendon in zip(table.muscles.names, table.tendons):
         act_name = ACTUATOR_PREFIX + name
-        if act_name in existing:
+        if act_name in existing_names:
             raise ParameterError(f"{path}: already has an actuator named {act_name!r}; rename "
                                  f"it or the muscle {name!r}")
         _add_tension_actuator(spec, act_name, tendon)
@@ -183,6 +278,9 @@ class MusculoskeletalModel:
         dof carries the joint's name, a ball's ``name:0..2``, a free joint's ``name:0..5``).
     source, table_source : str
         The files the model and the table came from.
+    conversion : myotendon.interop.Conversion or None
+        How the muscles were converted from MuJoCo's, when :func:`myotendon.interop.load` made
+        the model.
     """
 
     def __init__(self, mj_model: mujoco.MjModel, table: MuscleTable, source: str):
@@ -191,6 +289,7 @@ class MusculoskeletalModel:
         self.tendons = table.tendons
         self.source = source
         self.table_source = table.source
+        self.conversion: Any = None  # set by myotendon.interop.load when muscles were converted
         m = mj_model
         self.tendon_ids = np.array(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t) for t in self.tendons],

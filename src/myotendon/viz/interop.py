@@ -1,0 +1,91 @@
+"""Figures of model import: converted MuJoCo muscles beside MuJoCo's, OpenSim paths beside ours.
+
+>>> from myotendon.interop import convert, mujoco_example
+>>> from myotendon.interop.fidelity import conversion_fidelity
+>>> fig = plot_conversion_fidelity(conversion_fidelity(convert(mujoco_example()), n=11))
+>>> len(fig.axes)
+4
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from myotendon.viz.style import figure, panel_label, style
+
+__all__ = ["plot_conversion_fidelity", "plot_path_fidelity"]
+
+MAX_PANELS = 12
+"""At most this many muscles get a panel; in larger models, the ones that differ most."""
+
+
+def _grid(k: int) -> tuple[int, int]:
+    cols = min(4, k)
+    return math.ceil(k / cols), cols
+
+
+def plot_conversion_fidelity(fid: Any, title: str = ""):
+    """One panel per muscle (the :data:`MAX_PANELS` largest active differences where there
+    are more): tension at full activation and passive [F_max] against the muscle-tendon length
+    over MuJoCo's length range, ours solid and MuJoCo's dashed."""
+    order = np.argsort(-np.nan_to_num(fid.max_active, nan=np.inf))
+    shown = sorted(order[:MAX_PANELS]) if len(fid.names) > MAX_PANELS else range(len(fid.names))
+    shown = list(shown)
+    rows, cols = _grid(len(shown))
+    with style():
+        fig = figure(2.6 * cols, 2.1 * rows + 0.6)
+        axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
+        for ax, j in zip(axes, shown):
+            x = fid.l_mtu[:, j] * 100.0
+            fm = fid.f_max[j]
+            ax.plot(x, fid.active_ours[:, j] / fm, color="C0", label="active, ours")
+            ax.plot(x, fid.active_mujoco[:, j] / fm, color="C0", ls="--", label="active, MuJoCo")
+            ax.plot(x, fid.passive_ours[:, j] / fm, color="C3", label="passive, ours")
+            ax.plot(x, fid.passive_mujoco[:, j] / fm, color="C3", ls="--",
+                    label="passive, MuJoCo")
+            tag = " (fallback)" if fid.fallback[j] else ""
+            panel_label(ax, f"{fid.names[j]}{tag}")
+            ax.text(0.02, 0.97, f"RMS {fid.rms_active[j]:.3f}, max {fid.max_active[j]:.3f}",
+                    transform=ax.transAxes, fontsize=7, va="top")
+            ax.set_xlabel("muscle-tendon length [cm]")
+            ax.set_ylabel("tension [F_max]")
+            ax.set_ylim(bottom=0.0, top=max(1.25, 1.1 * float(np.nanmax(
+                np.r_[fid.active_ours[:, j], fid.active_mujoco[:, j]] / fm))))
+        for ax in axes[len(shown):]:
+            ax.set_visible(False)
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=4)
+        more = (f"; the {len(shown)} of {len(fid.names)} muscles that differ most"
+                if len(shown) < len(fid.names) else "")
+        fig.suptitle(f"{title}Converted muscles beside MuJoCo's, static, over the joint range "
+                     f"(active: a = 1; RMS, max |difference| in F_max){more}", fontsize=9)
+    return fig
+
+
+def plot_path_fidelity(fid: Any, title: str = ""):
+    """Per muscle: the largest length difference [mm] to OpenSim over each sweep, and the
+    largest moment-arm difference [mm], as bars (see :mod:`myotendon.interop.osim`)."""
+    names = list(fid.names)
+    y = np.arange(len(names))
+    with style():
+        fig = figure(7.0, 0.9 + 0.22 * len(names))
+        ax1, ax2 = fig.subplots(1, 2, sharey=True)
+        colors = ["C1" if w else "C0" for w in fid.wraps]
+        ax1.barh(y, fid.max_length_mm, color=colors)
+        ax1.set_yticks(y, names)
+        ax1.invert_yaxis()
+        ax1.axvline(1.0, color="0.4", lw=0.8, ls="--")
+        ax1.axvline(3.0, color="0.4", lw=0.8, ls=":")
+        ax1.set_xlabel("max |length difference| [mm]")
+        panel_label(ax1, "(a) muscle-tendon length")
+        ax2.barh(y, fid.max_arm_mm, color=colors)
+        ax2.set_xlabel("max |moment-arm difference| [mm]")
+        panel_label(ax2, "(b) moment arms")
+        for ax in (ax1, ax2):
+            ax.set_xscale("symlog", linthresh=0.1)
+        fig.suptitle(f"{title}Imported paths against OpenSim over each coordinate's range "
+                     f"(orange: path wraps; dashed 1 mm, dotted 3 mm)", fontsize=9)
+    return fig
