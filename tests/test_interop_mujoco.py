@@ -234,3 +234,31 @@ def test_myo_sim_models_convert(name, n_muscles, fallbacks):
     fid = conversion_fidelity(conv, n=9)
     assert np.all(np.isfinite(fid.rms_active)) and fid.no_solution.sum() == 0
     assert math.isfinite(float(np.median(fid.rms_active)))
+
+
+# --- 4. equilibrium start: slack muscles and why ------------------------------------------------
+
+
+def test_equilibrium_start_reports_slack_muscles_and_why():
+    arm = mm.load("planar_arm")
+    # a path far shorter than the tendon: slack whatever the activation
+    table = load_table(mm.builtin_paths("planar_arm")[1])
+    l_mtu = arm.lengths()
+    long_tendon = {"muscle": [{"tendon": t, "name": n, "f_max": 500.0, "l_opt": 0.1,
+                               "l_slack": (float(l_mtu[k]) if n == "BRA" else 0.05), "v_max": 10.0}
+                              for k, (n, t) in enumerate(zip(table.muscles.names, table.tendons))]}
+    model = mm.load("planar_arm", long_tendon)
+    sim = model.simulator()
+    sim.reset(excitation=0.5)
+    assert list(sim.slack_at_start) == ["BRA"]
+    assert "shorter than l_slack" in sim.slack_at_start["BRA"]
+    result = model.simulate(0.002, excitation=0.5)
+    assert result.meta["slack_at_start"] == sim.slack_at_start
+    # at zero activation a muscle whose fibre is not stretched beyond l_opt is slack too
+    sim.reset(excitation=0.0)
+    slack = sim.slack_at_start
+    from myotendon.mtu import mtu_forces
+    st = sim.state
+    f_se = mtu_forces(model.muscles, st.l_mtu, st.l_ce, 0.0, st.a)["f_se"]
+    assert set(slack) == {n for n, f in zip(model.names, f_se) if f == 0.0}
+    assert "BRA" in slack and all("inactive (a = 0)" in slack[n] for n in slack if n != "BRA")

@@ -532,6 +532,7 @@ class MusculoskeletalModel:
                              if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_SLIDE)],
             "status": status["status"], "message": status["message"],
             "t_end": status["t_end"], "counters": status["counters"],
+            "slack_at_start": dict(sim.slack_at_start),
             "wall_time_s": time.perf_counter() - t_start,
         }
         muscles = Trajectory(t=t, names=self.names, data=data,

@@ -23,6 +23,7 @@ it had not stopped.
 from __future__ import annotations
 
 import copy
+import logging
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,7 +74,9 @@ from myotendon.mujoco.stages import (
 )
 from myotendon.simulate import CHUNK_ELEMENTS, InputSignal, check_excitation, progress_bar
 
-__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind", "engine_for"]
+_log = logging.getLogger(__name__)
+
+__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind", "engine_for", "slack_reasons"]
 
 LOOPS = ("compiled", "python")
 """Time loops: ``"compiled"`` (Numba, no Python per step) and ``"python"`` (the reference)."""
@@ -182,6 +185,7 @@ class Simulator:
             raise bad("loop", f"one of {list(LOOPS)}", loop)
         self.model = model
         self.method, self.formulation, self.loop = method, formulation, loop
+        self.slack_at_start: dict[str, str] = {}  # set by reset(): see slack_reasons()
         form = formulation_code(formulation)
         m = copy.copy(model.mj_model)
         if dt is not None:
@@ -295,6 +299,10 @@ class Simulator:
             a = u0.copy() if a0 is None else column("a0", a0, n, low=0.0, high=1.0).copy()
         l_ce = equilibrium(self.model.muscles, l_used, a, formulation=self.formulation).copy()
         self.state = self._new_state(a, l_ce, v_ce, l_used)
+        self.slack_at_start = slack_reasons(self.model.muscles, l_used, l_ce, a)
+        if self.slack_at_start:
+            _log.info("muscles that start slack: %s", "; ".join(
+                f"{k}: {why}" for k, why in self.slack_at_start.items()))
         if source.compiled is not None:
             source.kind = source.compiled.kind(self._context())
             source.compiled.prime(source.kind, self.state, self._context())
@@ -635,6 +643,43 @@ def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
         d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
         m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
         d.qfrc_bias, d.qfrc_passive)
+
+
+def slack_reasons(muscles: Any, l_mtu: NDArray[np.float64], l_ce: NDArray[np.float64],
+                  a: NDArray[np.float64]) -> dict[str, str]:
+    """Muscles whose tendon carries no tension in a static equilibrium, and why (name ->
+    reason), for states ``(l_mtu, l_ce, a)`` [m, m, 1] from
+    :func:`~myotendon.mtu.equilibrium` (docs/model.md §5).
+
+    A unit in equilibrium is slack (``F_SE = 0``) either because nothing pulls (``a = 0`` and
+    the fibre at or below ``l_opt``: the parallel element is off) or because the path is too
+    short (``l_mtu - l_slack`` is below the fibre length at which the active fibre and the buffer
+    balance, so even an active fibre cannot take the tendon's slack up).
+
+    >>> from myotendon.presets import geyer_herr_2010
+    >>> from myotendon.mtu import equilibrium
+    >>> vas = geyer_herr_2010().select(["VAS"])
+    >>> l = np.array([0.28]); a = np.array([0.0])
+    >>> slack_reasons(vas, l, equilibrium(vas, l, a), a)["VAS"][:35]
+    'inactive (a = 0) and the path, 0.28'
+    """
+    p = muscles.packed
+    out: dict[str, str] = {}
+    for i, name in enumerate(muscles.names):
+        if tension(p, i, float(l_mtu[i]), float(l_ce[i])) > 0.0:
+            continue
+        l_slack, l_opt = float(muscles.l_slack[i]), float(muscles.l_opt[i])
+        if a[i] == 0.0 and l_mtu[i] <= l_slack + l_opt:
+            out[name] = (f"inactive (a = 0) and the path, {l_mtu[i]:.4g} m, is no longer than "
+                         f"l_slack + l_opt = {l_slack + l_opt:.4g} m: the parallel element is "
+                         f"not stretched")
+        else:
+            out[name] = (f"the path, {l_mtu[i]:.4g} m, is shorter than l_slack "
+                         f"({l_slack:.4g} m) plus the fibre at which the active fibre and "
+                         f"the buffer balance ({l_ce[i]:.4g} m = {l_ce[i] / l_opt:.3g} l_opt): "
+                         f"the tendon cannot be taken up at this pose (l_slack too long for "
+                         f"this path?)")
+    return out
 
 
 def _initial(name: str, value: ArrayLike | None, default: NDArray, size: int) -> NDArray:
