@@ -41,7 +41,7 @@ def test_readme_commands_run_from_any_folder_each_into_its_own(tmp_path, monkeyp
         args = shlex.split(line)[1:]
         out = args[args.index("--out") + 1]
         outs.append(out)
-        if args[0] == "demo" or "my_arm.xml" in args:       # the long job; your own files
+        if args[0] == "demo" or "my_arm.xml" in args or "my_model.osim" in args:  # long; yours
             continue
         r = CliRunner().invoke(main, args, catch_exceptions=False)
         assert r.exit_code == 0, (line, r.output)

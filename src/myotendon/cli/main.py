@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("myotendon.cli.simulate", "simulate"),
     "run": ("myotendon.cli.run", "run"),
     "walk": ("myotendon.walker.cli", "walk"),
+    "import": ("myotendon.cli.import_model", "import_model"),
     "demo": ("myotendon.cli.demo", "demo"),
 }
 """Subcommand name -> (module, attribute), in the order ``--help`` lists them."""
@@ -76,6 +77,7 @@ def main(verbose: int, quiet: int) -> None:
       myotendon experiment isotonic --muscle VAS,SOL --out results/isotonic
       myotendon simulate --muscle VAS --activation 0.01 --excitation 1 --duration 0.3
       myotendon run planar_arm --excitation 0.2 --duration 2 --out results/planar_arm
+      myotendon import arm26.osim --out results/arm26
       myotendon demo --out results
     """
     level = logging.WARNING + 10 * (quiet - verbose)

@@ -55,6 +55,7 @@ __all__ = ["BUILTIN", "EXISTING", "LOOPS", "MusculoskeletalModel", "builtin_path
 BUILTIN: dict[str, tuple[str, str]] = {
     "hanging_mass": ("hanging_mass.xml", "hanging_mass_muscles.toml"),
     "planar_arm": ("planar_arm.xml", "planar_arm_muscles.toml"),
+    "arm26": ("arm26.xml", "arm26_muscles.toml"),
 }
 """Models shipped in ``myotendon/data``: name -> (MJCF file, muscle table)."""
 

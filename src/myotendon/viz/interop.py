@@ -84,8 +84,11 @@ def plot_path_fidelity(fid: Any, title: str = ""):
         ax2.barh(y, fid.max_arm_mm, color=colors)
         ax2.set_xlabel("max |moment-arm difference| [mm]")
         panel_label(ax2, "(b) moment arms")
-        for ax in (ax1, ax2):
-            ax.set_xscale("symlog", linthresh=0.1)
-        fig.suptitle(f"{title}Imported paths against OpenSim over each coordinate's range "
-                     f"(orange: path wraps; dashed 1 mm, dotted 3 mm)", fontsize=9)
+        for ax, vals in ((ax1, fid.max_length_mm), (ax2, fid.max_arm_mm)):
+            ax.set_xscale("symlog", linthresh=0.01)
+            ax.set_xlim(0.0, 10 ** math.ceil(math.log10(max(10.0, float(np.max(vals)) * 3))))
+            for k, v in enumerate(vals):
+                ax.text(max(v, 0.0) * 1.1 + 0.002, k, f"{v:.2g}", va="center", fontsize=6.5)
+        fig.suptitle(f"{title}imported paths against OpenSim over each coordinate's range\n"
+                     f"(orange: the path wraps; dashed 1 mm, dotted 3 mm)", fontsize=9)
     return fig
