@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml Makefile
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[test,bench,ray]'
 	# myo-sim's models for the conversion tests: without its dependencies, since its pin
 	# (mujoco<4) would replace our MuJoCo; its model builders run on MuJoCo 4 (tested)
 	$(BIN)/python -m pip install --quiet --no-deps 'myo-sim>=0.2.3'

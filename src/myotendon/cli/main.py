@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("myotendon.cli.simulate", "simulate"),
     "run": ("myotendon.cli.run", "run"),
     "walk": ("myotendon.walker.cli", "walk"),
+    "optimize": ("myotendon.optimize.cli", "optimize"),
     "import": ("myotendon.cli.import_model", "import_model"),
     "demo": ("myotendon.cli.demo", "demo"),
 }
