@@ -162,6 +162,12 @@ def test_demo(tmp_path):
     assert 2.0 < m["cost_of_transport"] < 6.0 and "cost of transport" in html
     assert "walker: gross cost of transport" in r.stdout
     _no_temp_files(tmp_path)
+    # its video, rendered by MuJoCo, shown in the page (where an OpenGL back end works)
+    video = summary["walker"]["video"]
+    if video is None:
+        pytest.skip("no OpenGL back end for offscreen rendering here: the walker's video is left out")
+    assert video in ("walk.mp4", "walk_3d.gif") and (tmp_path / "walker" / video).stat().st_size > 10_000
+    assert f"walker/{video}" in html
 
 
 # --- the arm model hook -----------------------------------------------------------------------

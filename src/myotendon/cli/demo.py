@@ -17,17 +17,15 @@ from myotendon.cli.policy import Failure, command
 __all__ = ["demo"]
 
 
-WALKER_FILES = ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.png",
-                "gait_angles.png", "gait_activations.png", "gait_metabolic.png")
-"""What the demo's walk writes into --out/walker (``myotendon.viz.report.WALKER_FILES``)."""
-
-
 def files(arm: bool, walker: bool = True) -> list[str]:
     """What the demo writes into --out (globs)."""
+    from myotendon.viz.arm_demo import ARM_VIDEOS
+    from myotendon.viz.report import WALKER_FILES, WALKER_VIDEOS
+
     names = ["index.html", "summary.json", *presets_cmd.FILES, *curves_cmd.files(["VAS", "SOL"])]
     names += [g for e in experiment_cmd.NAMES for g in experiment_cmd.files(e)]
-    names += [f"arm/{g}" for g in run_cmd.FILES] if arm else []
-    return names + ([f"walker/{g}" for g in WALKER_FILES] if walker else [])
+    names += [f"arm/{g}" for g in (*run_cmd.FILES, *ARM_VIDEOS)] if arm else []
+    return names + ([f"walker/{g}" for g in (*WALKER_FILES, *WALKER_VIDEOS)] if walker else [])
 
 
 @command()

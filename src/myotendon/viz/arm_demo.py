@@ -24,6 +24,9 @@ DEMO_KEY = "rest"
 """Initial pose: the planar arm's keyframe near where the relaxed arm comes to rest
 (shoulder 0.27 rad, elbow 1.0 rad; 15 and 57 deg)."""
 
+ARM_VIDEOS = ("arm.mp4", "arm_3d.gif")
+"""The demo arm run's video: MP4, or a GIF where no MP4 encoder is installed."""
+
 FLEXORS = ("BIClong", "BICshort", "BRA")
 EXTENSORS = ("TRIlong", "TRIlat")
 
@@ -90,7 +93,7 @@ def arm_demo(out_dir: pathlib.Path, progress: bool = False) -> list[tuple[str, s
                 "key": DEMO_KEY}
     from myotendon.viz.render import video_encoder_missing
 
-    video = "arm_3d.gif" if video_encoder_missing("arm.mp4") else "arm.mp4"
+    video = ARM_VIDEOS[1] if video_encoder_missing(ARM_VIDEOS[0]) else ARM_VIDEOS[0]
     paths = write_run(arm, result, out, settings=settings, gif=True, gif_frames=56,
                       gif_title="planar arm: flex, then extend the elbow", progress=progress,
                       video=video, video_options={"fps": 25.0, "width": 640, "height": 480})

@@ -314,7 +314,11 @@ WALKER_SECONDS = 10.0
 
 WALKER_FILES = ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.png",
                 "gait_angles.png", "gait_activations.png", "gait_metabolic.png")
-"""What the demo's walk writes into ``out/walker``."""
+"""What the demo's walk writes into ``out/walker``, besides its video."""
+
+WALKER_VIDEOS = ("walk.mp4", "walk_3d.gif")
+"""The demo walk's video: MP4, or a GIF where no MP4 encoder is installed (the 2-D
+animation ``walk_3d.gif`` where no OpenGL back end works)."""
 
 
 def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: MuscleSet | None = None,
@@ -502,6 +506,12 @@ def _walker_section(walk_fn, out: Path, seconds: float):
          "the recorded states) over the gait cycle, and the walk's gross cost of transport "
          "(the muscles' metered energy plus the basal rate, per body mass and distance).", data),
     ]
+    video = _walker_video(res, folder)
+    if video is not None:
+        figs.append((f"walker/{video.name}", "The same walk rendered by MuJoCo (`myotendon walk "
+                     "--video walk.mp4`), in real time: the camera follows the walker, each "
+                     "muscle drawn as a line beside the segments it spans, coloured by "
+                     "activation on the scale of the legend.", data))
     ok_walk = not res.fell and res.success
     ok_cot = cot is not None and np.isfinite(cot) and 2.0 <= cot <= 6.0
     checks = [
@@ -510,9 +520,26 @@ def _walker_section(walk_fn, out: Path, seconds: float):
          f"2-6 (humans {HUMAN_COT[0]:g}-{HUMAN_COT[1]:g})", ok_cot],
     ]
     summary = {"message": res.message, "metrics": m, "units": METRIC_UNITS,
-               "real_time_factor": res.meta["real_time_factor"]}
+               "real_time_factor": res.meta["real_time_factor"],
+               "video": None if video is None else video.name}
     return (_Section("The reflex walker", head, figs),
-            [folder / n for n in WALKER_FILES], checks, summary)
+            [folder / n for n in WALKER_FILES] + ([video] if video is not None else []),
+            checks, summary)
+
+
+def _walker_video(res, folder: Path) -> Path | None:
+    """The walk's video in ``folder`` (:data:`WALKER_VIDEOS`), or None where no OpenGL back end
+    works (logged; the gait figures already show the walk, so no 2-D stand-in is drawn)."""
+    from myotendon.viz.render import RenderError, render, video_encoder_missing
+
+    name = WALKER_VIDEOS[1] if video_encoder_missing(WALKER_VIDEOS[0]) else WALKER_VIDEOS[0]
+    try:
+        return render(res, folder / name, fps=25.0, fallback=False).path
+    except RenderError as e:
+        if "no OpenGL back end" not in str(e):
+            raise
+        log.warning("walker video not written: %s", e)
+        return None
 
 
 def _find_arm():
