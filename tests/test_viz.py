@@ -174,3 +174,15 @@ def test_coupled_run_figures_pass_the_same_checks():
     labels = [t.get_text() for ax in FIGURES["moment_arms.png"][0](result).axes
               for t in ax.get_legend().get_texts()]
     assert "BIClong = BICshort" in labels          # the two heads share the elbow path
+
+
+def test_energy_figure_names_the_terms_that_lie_on_each_other(results):
+    # Wang's and Bhargava's activation and maintenance heat of VAS differ by a few percent: the
+    # two dashed lines would hide each other, so each carries its name and value
+    fig = plot.plot_experiment(results["energy"], "VAS")
+    for ax in fig.axes[:2]:
+        texts = [t.get_text() for t in ax.texts]
+        assert any(re.fullmatch(r"activation \d+ W", t) for t in texts), texts
+        assert any(re.fullmatch(r"maintenance \d+ W", t) for t in texts), texts
+    # Umberger's activation and maintenance are one term: nothing to name
+    assert not any("maintenance" in t.get_text() for t in fig.axes[2].texts)

@@ -510,6 +510,8 @@ def plot_energy(result: ExperimentResult, muscle: str | None = None):
                     continue
                 ax.plot(rows["v_norm"], y, label=label, color=f"C{k}",
                         lw=2.2 if col == "rate_total" else 1.4, ls="-" if col == "rate_total" else "--")
+            _name_close_lines(ax, rows, [(col, label, f"C{k}") for k, (col, label) in enumerate(terms)
+                                         if col in ("rate_activation", "rate_maintenance")], top)
             ax.axhline(0.0, color="0.6", lw=0.8)
             ax.axvline(0.0, color="0.6", lw=0.8)
             ax.set_title(f"{m}: {title}", loc="left")
@@ -532,11 +534,33 @@ def plot_energy(result: ExperimentResult, muscle: str | None = None):
             rows = result.select("points", muscle=name, model="bhargava2004")
             ax.plot(rows["v_norm"], rows["rate_total_per_kg"], color=muscle_color(name, j), label=name)
         ax.axvline(0.0, color="0.6", lw=0.8)
+        names = list(result.muscles)
+        groups = [[names[i] for i in g] for g in coincident_groups(
+            [result.select("points", muscle=n, model="bhargava2004")["rate_total_per_kg"] for n in names],
+            rtol=0.03) if len(g) > 1]
+        if groups:
+            ax.text(0.98, 0.55, "within 3 % of each other:\n" + "\n".join(", ".join(g) for g in groups),
+                    transform=ax.transAxes, ha="right", va="top", fontsize=8, color="0.3")
         ax.set_title("every muscle: total per kg (Bhargava)", loc="left")
         ax.set_xlabel("fibre velocity [v_max l_opt] (lengthening +)")
         ax.set_ylabel("rate [W/kg]")
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return fig
+
+
+def _name_close_lines(ax, rows, lines: list[tuple[str, str, str]], top: float) -> None:
+    """Write name and value beside each of ``lines`` (column, label, colour) at the right edge
+    where two of them lie within a few percent of ``top`` of each other, so neither hides the
+    other without a word (activation and maintenance heat are nearly equal in some models)."""
+    ends = [(float(rows[col][-1]), label, colour) for col, label, colour in lines
+            if not np.all(np.isnan(rows[col]))]
+    if len(ends) < 2 or abs(ends[0][0] - ends[1][0]) > 0.06 * top:
+        return
+    ends.sort()
+    x = float(rows["v_norm"][-1])
+    for (y, label, colour), va in zip(ends, ("top", "bottom")):
+        ax.annotate(f"{label} {y:.0f} W", (x, y), xytext=(0, -3 if va == "top" else 3),
+                    textcoords="offset points", ha="right", va=va, fontsize=7.5, color=colour)
 
 
 _PLOTS = {"isometric": plot_isometric, "isotonic": plot_isotonic, "isokinetic": plot_isokinetic,
