@@ -2,13 +2,16 @@
 
 Each probe runs in a fresh Python process, alternating between the two trees (``--rounds``
 times), so both see the same machine load; the minimum over the rounds is reported with the
-ratio after/before. The earlier commit is checked out with ``git worktree`` into a temporary
+ratio after/before. Times are CPU times of the probing thread (``time.thread_time``; the cold
+probes ``time.process_time``), not wall time: on a shared machine a process's wall time grows
+with the load of others, its CPU time far less, and everything probed runs on one thread.
+The earlier commit is checked out with ``git worktree`` into a temporary
 folder, and each tree gets its own empty Numba cache, so the cold-compile probes really compile.
 
 Probes (each prints one JSON line; the same code runs on both trees, through the public API
 both have):
 
-* ``coupled_us_per_step``: marginal wall time per 1 ms step of ``load_builtin(name).simulate``
+* ``coupled_us_per_step``: marginal CPU time per 1 ms step of ``load_builtin(name).simulate``
   (a 10.5 s run minus a 0.5 s run, best of 3, nothing recorded but the end) for the hanging
   mass (one muscle) and the planar arm (six muscles, two joints);
 * ``implicit_ns_per_muscle_step``: ``myotendon.simulate`` of 10 000 VAS muscles at 1 ms with the
@@ -47,7 +50,7 @@ from myotendon.presets import geyer_herr_2010
 def best(f, n=3):
     ts = []
     for _ in range(n):
-        t = time.perf_counter(); f(); ts.append(time.perf_counter() - t)
+        t = time.thread_time(); f(); ts.append(time.thread_time() - t)
     return min(ts)
 
 out = {}
@@ -70,10 +73,8 @@ print(json.dumps(out))
 COLD = r"""
 import json, sys, time
 what = sys.argv[1]
-t0 = time.perf_counter()
 import myotendon
 from myotendon.presets import geyer_herr_2010
-t_import = time.perf_counter() - t0
 if what == "implicit":
     ms = geyer_herr_2010().select(["VAS"])
     l = ms["VAS"].l_opt + ms["VAS"].l_slack
@@ -82,8 +83,8 @@ else:
     import myotendon.mujoco as mm
     arm = mm.load_builtin("planar_arm")
     run = lambda: arm.simulate(0.01, 0.3)
-t = time.perf_counter(); run(); first = time.perf_counter() - t
-t = time.perf_counter(); run(); again = time.perf_counter() - t
+t = time.process_time(); run(); first = time.process_time() - t
+t = time.process_time(); run(); again = time.process_time() - t
 print(json.dumps({f"cold_s/{what}": first - again}))
 """
 

@@ -422,3 +422,20 @@ STEPS: dict[type, Callable] = {Euler: _step_euler, Rk4: _step_rk4, Implicit: _st
 @overload(step_muscles, inline="always", jit_options=STAGE_OPTIONS)
 def _step_muscles(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
     return select(STEPS, method, "muscle method")
+
+
+def step_muscles_call(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    """:func:`step_muscles` as a call of its own rather than inlined into the caller.
+
+    For loops whose every step covers many muscles (:func:`myotendon.simulate.run_chunk`), where
+    one call per step costs nothing beside the step: Numba compiles an inlined overload's
+    implementation on its own as well and then optimises the inlined copy again inside the
+    caller, so inlining would compile the step twice (``benchmarks/before_after.py``, cold
+    probes). Compiled code only.
+    """
+    raise TypeError("step_muscles_call runs inside compiled code; from Python use advance()")
+
+
+@overload(step_muscles_call, inline="never", jit_options=STAGE_OPTIONS)
+def _step_muscles_call(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    return select(STEPS, method, "muscle method")

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from myotendon._jit import STAGE_OPTIONS, select
 
-__all__ = ["METERS", "METER_RESULTS", "MeterState", "NoMeter", "meter", "meter_rows",
+__all__ = ["METERS", "METER_RESULTS", "MeterState", "NoMeter", "meter", "meter_call", "meter_rows",
            "new_meter_state"]
 
 
@@ -80,6 +80,18 @@ def meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
 
 @overload(meter, inline="always", jit_options=STAGE_OPTIONS)
 def _meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
+    return select(METERS, kind, "meter")
+
+
+def meter_call(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
+    """:func:`meter` as a call of its own rather than inlined into the caller, for loops whose
+    every step covers many muscles (see :func:`myotendon.integrate.step_muscles_call`).
+    Compiled code only."""
+    raise TypeError("meter_call runs inside compiled code")
+
+
+@overload(meter_call, inline="never", jit_options=STAGE_OPTIONS)
+def _meter_call(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
     return select(METERS, kind, "meter")
 
 
