@@ -17,7 +17,10 @@ Run as a script (in its own process, so OpenSim's libraries never meet MuJoCo's 
 prints one JSON object: wall time [s], simulated time [s], and with ``--sample DT`` the slider
 coordinates of copy 0 at the sample times. Integrators: ``euler`` (explicit Euler, fixed step
 ``--dt``), ``default`` (OpenSim's default, Runge-Kutta-Merson with accuracy 1e-5, adaptive),
-``reference`` (Runge-Kutta-Merson at accuracy 1e-10). Requires ``pip install opensim``.
+``reference`` (Runge-Kutta-Merson at accuracy 1e-10), or any of :data:`INTEGRATORS` with
+``--accuracy``. ``--excitation square``: 0.8 and 0.05 alternating every 0.25 s from 0.8
+(a 2 Hz square wave; the muscles start equilibrated at 0.8), as an OpenSim
+``PiecewiseConstantFunction``. Requires ``pip install opensim``.
 """
 
 from __future__ import annotations
@@ -30,9 +33,31 @@ import time
 
 F_MAX, L_OPT, L_SLACK, V_MAX = 1500.0, 0.05, 0.40, 12.0
 MASS, U = 20.0, 0.3
+SQUARE = (0.8, 0.05, 0.25)
+"""The square-wave excitation: ``0.8`` on ``[0, 0.25)``, ``0.05`` on ``[0.25, 0.5)``, ... (2 Hz)."""
+
+INTEGRATORS = {
+    "euler": "ExplicitEuler", "rk2": "RungeKutta2", "rk3": "RungeKutta3",
+    "rkfeldberg": "RungeKuttaFeldberg", "rkmerson": "RungeKuttaMerson",
+    "semiexpliciteuler2": "SemiExplicitEuler2", "verlet": "Verlet", "cpodes": "CPodes",
+}
+"""``--integrator`` names -> OpenSim's ``Manager.IntegratorMethod`` (error-controlled ones take
+``--accuracy``; ``default`` is Runge-Kutta-Merson at 1e-5, ``reference`` at 1e-10)."""
 
 
-def build(n: int):
+def square_function(duration: float):
+    import opensim as osim
+
+    high, low, half = SQUARE
+    f = osim.PiecewiseConstantFunction()
+    k = 0
+    while k * half <= duration + half:
+        f.addPoint(k * half, high if k % 2 == 0 else low)
+        k += 1
+    return f
+
+
+def build(n: int, excitation: str = "constant", duration: float = 1.0):
     import opensim as osim
 
     model = osim.Model()
@@ -56,24 +81,27 @@ def build(n: int):
         muscle.setMaxContractionVelocity(V_MAX)
         muscle.setActivationTimeConstant(0.01)
         muscle.setDeactivationTimeConstant(0.01)
-        muscle.setDefaultActivation(U)
+        muscle.setDefaultActivation(U if excitation == "constant" else SQUARE[0])
         muscle.addNewPathPoint(f"origin{i}", model.getGround(), osim.Vec3(x, 1.0, 0.0))
         muscle.addNewPathPoint(f"insertion{i}", body, osim.Vec3(0.0, 0.05, 0.0))
         model.addForce(muscle)
         controller.addActuator(muscle)
-        controller.prescribeControlForActuator(f"lifter{i}", osim.Constant(U))
+        controller.prescribeControlForActuator(
+            f"lifter{i}", osim.Constant(U) if excitation == "constant"
+            else square_function(duration))
         coords.append(f"lift{i}")
         muscles.append(f"lifter{i}")
     model.addController(controller)
     return model
 
 
-def run(n: int, integrator: str, duration: float, dt: float, sample: float | None) -> dict:
+def run(n: int, integrator: str, duration: float, dt: float, sample: float | None,
+        excitation: str = "constant", accuracy: float | None = None) -> dict:
     import opensim as osim
 
     osim.Logger.setLevelString("error")  # equilibrateMuscles logs to stdout otherwise
     osim.Logger.removeFileSink()  # and to ./opensim.log
-    model = build(n)
+    model = build(n, excitation, duration)
     state = model.initSystem()
     model.equilibrateMuscles(state)
     coord = model.getCoordinateSet().get("lift0")
@@ -88,8 +116,14 @@ def run(n: int, integrator: str, duration: float, dt: float, sample: float | Non
     elif integrator == "reference":
         manager.setIntegratorMethod(osim.Manager.IntegratorMethod_RungeKuttaMerson)
         manager.setIntegratorAccuracy(1e-10)
+    elif integrator in INTEGRATORS:
+        manager.setIntegratorMethod(getattr(osim.Manager,
+                                            f"IntegratorMethod_{INTEGRATORS[integrator]}"))
+        if accuracy is not None:
+            manager.setIntegratorAccuracy(accuracy)
     elif integrator != "default":
-        raise SystemExit(f"--integrator must be euler, default or reference, got {integrator!r}")
+        raise SystemExit(f"--integrator must be default, reference or one of "
+                         f"{sorted(INTEGRATORS)}, got {integrator!r}")
     state.setTime(0.0)
     manager.initialize(state)
     times = [0.0]
@@ -111,7 +145,8 @@ def run(n: int, integrator: str, duration: float, dt: float, sample: float | Non
     # explicit Euler was checked to take exactly one 1 ms step per ms of simulated time)
     return {"n": n, "integrator": integrator, "dt": dt if integrator == "euler" else None,
             "duration": duration, "wall_s": wall, "wall_per_sim_s": wall / duration,
-            "initial_tendon_force_N": f0, "t": times, "q": q,
+            "initial_tendon_force_N": f0, "t": times, "q": q, "excitation": excitation,
+            "accuracy": accuracy,
             "opensim": osim.GetVersionAndDate()}
 
 
@@ -122,13 +157,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=1.0)
     parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--sample", type=float, default=None)
+    parser.add_argument("--excitation", choices=("constant", "square"), default="constant")
+    parser.add_argument("--accuracy", type=float, default=None)
     args = parser.parse_args(argv)
     try:
         import opensim  # noqa: F401
     except (ImportError, OSError) as e:  # the exact failure is the evidence for a blocked note
         print(json.dumps({"error": f"{type(e).__name__}: {e}"}))
         return 3
-    print(json.dumps(run(args.n, args.integrator, args.duration, args.dt, args.sample)))
+    print(json.dumps(run(args.n, args.integrator, args.duration, args.dt, args.sample,
+                          args.excitation, args.accuracy)))
     return 0
 
 

@@ -36,6 +36,12 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon.checks import count, positive
 from myotendon.errors import ParameterError, SimulationFailedWarning, bad
 from myotendon.mtu import forces_array
+from myotendon.mujoco.coupled import (
+    COUPLED_METHODS,
+    DEFAULT_ATOL,
+    DEFAULT_RTOL,
+    simulate_coupled,
+)
 from myotendon.mujoco.result import SimulationResult
 from myotendon.mujoco.simulator import LOOPS, RunState, Simulator, status_fields
 from myotendon.mujoco.stages import TendonPaths
@@ -407,6 +413,9 @@ class MusculoskeletalModel:
         resume: SimulationResult | RunState | None = None,
         energy: Any = None,
         energy_params: Any = None,
+        rtol: float | None = None,
+        atol: Any = None,
+        t_eval: ArrayLike | None = None,
     ) -> SimulationResult:
         """Simulate the muscles and the skeleton together for ``duration`` seconds.
 
@@ -426,8 +435,11 @@ class MusculoskeletalModel:
         dt : float, optional
             Time step [s]; default the model's ``timestep``. MuJoCo and the muscles share it.
         method : str
-            Muscle integrator (docs/model.md §4): ``"implicit"`` (default), ``"bdf2"``, ``"euler"`` or
-            ``"rk4"``.
+            Muscle integrator of the fixed-step loop (docs/model.md §4): ``"implicit"``
+            (default), ``"bdf2"``, ``"euler"`` or ``"rk4"``; or ``"ars443"``, body and muscles
+            integrated together by an error-controlled third-order method (docs/model.md §9,
+            :func:`myotendon.mujoco.coupled.simulate_coupled`; models without contact, open-loop
+            excitation; ``dt`` is then the excitation's grid).
         formulation : str
             ``"gh2010"`` (default) or ``"geyer2003"`` (docs/model.md §1).
         qpos0, qvel0 : array_like, optional
@@ -465,6 +477,11 @@ class MusculoskeletalModel:
         energy_params : MetabolicParams, optional
             Per-muscle metabolic parameters for ``energy``.
 
+        rtol, atol, t_eval
+            Tolerances (default 1e-6 and 1e-8; ``atol`` one number or four: joint positions,
+            velocities, activations, fibre lengths) and the times to record (default every
+            step) of ``method="ars443"``.
+
         Returns
         -------
         SimulationResult
@@ -474,6 +491,13 @@ class MusculoskeletalModel:
             (:class:`~myotendon.errors.SimulationFailedWarning`); ``raise_for_status()``
             raises instead.
         """
+        if method in COUPLED_METHODS:
+            return self._simulate_coupled(duration, excitation, dt, method, formulation, qpos0,
+                                          qvel0, key, a0, rtol, atol, t_eval, forces,
+                                          termination, resume, energy, loop)
+        if (rtol, atol, t_eval) != (None, None, None):
+            raise ParameterError(f"rtol, atol and t_eval are for the error-controlled methods "
+                                 f"({', '.join(COUPLED_METHODS)}), not method={method!r}")
         t_start = time.perf_counter()
         duration = positive("duration", duration)
         every = count("every", every)
@@ -495,6 +519,27 @@ class MusculoskeletalModel:
             sim.restore(snapshot, excitation)
         rec = sim.run(n_steps, every=every, moment_arms=moment_arms, progress=progress)
         return self._result(sim, rec, n_steps, every, moment_arms, excitation, t_start)
+
+    def _simulate_coupled(self, duration, excitation, dt, method, formulation, qpos0, qvel0, key,
+                          a0, rtol, atol, t_eval, forces, termination, resume, energy, loop):
+        from myotendon.mujoco.controllers import Controller
+
+        unsupported = [name for name, value in (("forces", forces), ("termination", termination),
+                                                ("resume", resume), ("energy", energy))
+                       if value is not None]
+        if loop != "compiled":
+            unsupported.append("loop")
+        if isinstance(excitation, Controller):
+            unsupported.append("a Controller excitation")
+        if unsupported:
+            raise ParameterError(f"method={method!r} runs open-loop models without applied-force, "
+                                 f"termination or energy kinds; drop {', '.join(unsupported)} or "
+                                 f"use the fixed-step loop (method='implicit')")
+        return simulate_coupled(self, duration, excitation, dt, method=method,
+                                rtol=DEFAULT_RTOL if rtol is None else rtol,
+                                atol=DEFAULT_ATOL if atol is None else atol, t_eval=t_eval,
+                                formulation=formulation, qpos0=qpos0, qvel0=qvel0, key=key,
+                                a0=a0)
 
     def simulator(self, dt: float | None = None, *, method: str = "implicit",
                   formulation: str = "gh2010", forces: Any = None, termination: Any = None,

@@ -1,0 +1,270 @@
+"""Work-precision of coupled runs: error against wall time per simulated second, ours and OpenSim's.
+
+Scenes (benchmarks/coupled.py's hanging mass, n = 1, 10, 100 copies side by side, no slider
+range): ``constant`` -- excitation 0.3 held from t = 0; ``square`` -- a 2 Hz square wave, 0.8 on
+[0, 0.25), 0.05 on [0.25, 0.5), ... Every muscle starts in static equilibrium at its first
+excitation. Error: the largest |slider position - reference| of copy 0 over the samples every
+10 ms of 1 s, against each engine's own tight reference (ours: the continuous coupled system by
+SciPy's DOP853 at rtol = atol = 1e-13, myotendon.mujoco.coupled.coupled_reference; OpenSim:
+Runge-Kutta-Merson at accuracy 1e-11), the copies being identical. Both engines stop at every
+sample time (OpenSim's Manager.integrate to each sample; ours t_eval), so both have a step of at
+most 10 ms and both meet the square wave's switches exactly.
+
+Methods: ours ``ars443`` (the error-controlled third-order method, rtol 1e-3 ... 1e-10, atol =
+rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
+muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
+RungeKutta3 and SemiExplicitEuler2 at accuracy 1e-2 ... 1e-9. Wall time: the whole call per
+simulated second (ours: simulate() including its set-up; OpenSim: Manager.integrate), the
+median of --repeats runs.
+
+Cost ratio at an error level: the cheapest OpenSim integrator's wall time over ours
+(``ars443``), each read off its front by log-log interpolation between measured points
+(a level outside a front's measured range is reported as not reached).
+
+    python benchmarks/workprecision.py [--repeats 3] [--quick]
+
+prints the ratios, writes benchmarks/out/workprecision.json and docs/images/workprecision.png.
+OpenSim's runs are cached in benchmarks/out/workprecision_opensim.json (--fresh reruns them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import myotendon  # noqa: E402
+import myotendon.mujoco as mm  # noqa: E402
+from myotendon.mujoco.coupled import coupled_reference  # noqa: E402
+
+from coupled import muscle_table, opensim, scene_xml  # noqa: E402
+
+SCENES = ("constant", "square")
+SIZES = (1, 10, 100)
+LEVELS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
+SAMPLE = 0.01
+DURATION = 1.0
+OPENSIM_METHODS = ("rkmerson", "rkfeldberg", "rk3", "semiexpliciteuler2")
+OPENSIM_ACCURACY = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+OURS_RTOL = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
+FIXED_DT = (1e-3, 2e-4, 1e-4, 2e-5, 1e-5)
+
+
+def excitation(scene: str, n: int):
+    if scene == "constant":
+        return 0.3
+    return lambda t: np.full(n, 0.8 if (t % 0.5) < 0.25 else 0.05)
+
+
+def front_cost(points: list[tuple[float, float]], level: float) -> float:
+    """Wall time at error ``level`` on a front of (error, wall) points: the cheapest measured
+    point reaching an error at or below the level, refined by log-log interpolation with the
+    next looser point; NaN where no point reaches it."""
+    pts = sorted((e, w) for e, w in points if np.isfinite(e) and e > 0)
+    if not pts:
+        return float("nan")
+    best = float("nan")
+    for (e1, w1), (e2, w2) in zip(pts, pts[1:]):  # e1 <= e2
+        if e1 <= level <= e2 and e2 > e1:
+            f = (np.log(level) - np.log(e1)) / (np.log(e2) - np.log(e1))
+            w = float(np.exp(np.log(w1) + f * (np.log(w2) - np.log(w1))))
+            best = w if not np.isfinite(best) else min(best, w)
+    for e, w in pts:
+        if e <= level:
+            best = w if not np.isfinite(best) else min(best, w)
+    return best
+
+
+def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool) -> dict:
+    grid = np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE
+    exc = excitation(scene, n)
+    out = {"ars443": [], "implicit": []}
+    rtols = OURS_RTOL[::2] if quick else OURS_RTOL
+    for rtol in rtols:
+        walls, err, cnt = [], float("nan"), {}
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res = model.simulate(DURATION, exc, method="ars443", rtol=rtol, atol=rtol / 100,
+                                 t_eval=grid)
+            walls.append(time.perf_counter() - t0)
+            err = float(np.max(np.abs(res.qpos[:, 0] - ref_q)))
+            cnt = res.counters
+        out["ars443"].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
+            np.median(walls)) / DURATION, "counters": cnt})
+    for dt in (FIXED_DT[::2] if quick else FIXED_DT):
+        every = round(SAMPLE / dt)
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res = model.simulate(DURATION, exc, dt=dt, every=every, moment_arms=False)
+            walls.append(time.perf_counter() - t0)
+        on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
+        err = float(np.max(np.abs(res.qpos[on_grid, 0] - ref_q)))
+        out["implicit"].append({"dt": dt, "err_m": err,
+                                "wall_per_sim_s": float(np.median(walls)) / DURATION})
+    return out
+
+
+def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool) -> dict:
+    key = f"{scene}/{n}"
+    if key in cache and not fresh:
+        return cache[key]
+    args = ["--excitation", scene, "--duration", str(DURATION), "--sample", str(SAMPLE)]
+    ref = cache.get(f"{scene}/ref")
+    if ref is None or fresh:
+        ref = opensim(["--n", "1", "--integrator", "rkmerson", "--accuracy", "1e-11", *args])
+        if "error" in ref:
+            return {"error": ref["error"]}
+        cache[f"{scene}/ref"] = ref
+    q_ref = np.array(ref["q"])
+    out: dict = {}
+    accs = OPENSIM_ACCURACY[1::2] if quick else OPENSIM_ACCURACY
+    for method in OPENSIM_METHODS:
+        out[method] = []
+        for acc in accs:
+            r = opensim(["--n", str(n), "--integrator", method, "--accuracy", str(acc), *args])
+            if "error" in r:
+                out[method].append({"accuracy": acc, "error": r["error"]})
+                continue
+            err = float(np.max(np.abs(np.array(r["q"]) - q_ref)))
+            out[method].append({"accuracy": acc, "err_m": err, "wall_per_sim_s": r["wall_s"]
+                                / DURATION})
+            print(f"  OpenSim {scene} n={n} {method} acc {acc:g}: err {err:.2e} m, "
+                  f"{r['wall_s'] / DURATION * 1e3:.1f} ms/s", flush=True)
+            if r["wall_s"] > 120:  # tighter accuracies only cost more
+                break
+    cache[key] = out
+    return out
+
+
+def figure(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), sharex=True, sharey=True)
+    styles = {"ars443": ("C0", "o-", "ours: ars443 (adaptive, 3rd order)"),
+              "implicit": ("C0", "s:", "ours: fixed-step implicit"),
+              "rkmerson": ("C3", "^-", "OpenSim RK-Merson"),
+              "rkfeldberg": ("C1", "v-", "OpenSim RK-Feldberg"),
+              "rk3": ("C2", "d-", "OpenSim RK3"),
+              "semiexpliciteuler2": ("C4", "x-", "OpenSim SemiExplicitEuler2")}
+    for r, scene in enumerate(SCENES):
+        for c, n in enumerate(SIZES):
+            ax = axes[r, c]
+            row = results[scene][str(n)]
+            for name, runs in [*row["ours"].items(), *row.get("opensim", {}).items()]:
+                if not isinstance(runs, list):
+                    continue
+                pts = [(p["wall_per_sim_s"] * 1e3, p["err_m"]) for p in runs if "err_m" in p]
+                if not pts:
+                    continue
+                color, fmt, label = styles[name]
+                x, y = zip(*pts)
+                ax.loglog(x, y, fmt, color=color, label=label, ms=4,
+                          alpha=1.0 if name in ("ars443", "rkmerson") else 0.6)
+            for lv in LEVELS:
+                ax.axhline(lv, color="0.85", lw=0.6, zorder=0)
+            ax.set_title(f"{scene} excitation, n = {n}")
+            if r == 1:
+                ax.set_xlabel("wall time per simulated second [ms]")
+            if c == 0:
+                ax.set_ylabel("max |slider error| [m]")
+            ax.set_ylim(1e-11, 1e-1)
+    axes[0, 0].legend(fontsize=7, loc="lower left")
+    fig.suptitle("Work-precision on the hanging-mass scene (benchmarks/workprecision.py)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--quick", action="store_true", help="fewer points, 1 repeat")
+    parser.add_argument("--fresh", action="store_true", help="rerun OpenSim (no cache)")
+    parser.add_argument("--sizes", default="1,10,100")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.repeats = 1
+    sizes = tuple(int(s) for s in args.sizes.split(","))
+    out_dir = HERE / "out"
+    out_dir.mkdir(exist_ok=True)
+    cache_path = out_dir / "workprecision_opensim.json"
+    cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
+    grid = np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE
+    results: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for scene in SCENES:
+            results[scene] = {}
+            ref_model = None
+            for n in sizes:
+                xml = Path(tmp) / f"masses{n}.xml"
+                xml.write_text(scene_xml(n, ""))
+                model = mm.load(xml, muscles=muscle_table(n))
+                if ref_model is None:
+                    xml1 = Path(tmp) / "masses1.xml"
+                    xml1.write_text(scene_xml(1, ""))
+                    ref_model = mm.load(xml1, muscles=muscle_table(1))
+                    t0 = time.perf_counter()
+                    ref = coupled_reference(ref_model, DURATION, excitation(scene, 1),
+                                            t_eval=grid)
+                    ref_q = ref.qpos[:, 0]
+                    print(f"{scene}: our reference (DOP853, rtol 1e-13) in "
+                          f"{time.perf_counter() - t0:.1f} s", flush=True)
+                model.simulate(0.01, excitation(scene, n), method="ars443")  # compile/load
+                ours = ours_runs(model, scene, n, ref_q, args.repeats, args.quick)
+                for p in ours["ars443"]:
+                    print(f"  ours {scene} n={n} ars443 rtol {p['rtol']:g}: err "
+                          f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s, "
+                          f"{p['counters']}", flush=True)
+                osr = opensim_runs(scene, n, cache, args.fresh, args.quick)
+                cache_path.write_text(json.dumps(cache, indent=1) + "\n")
+                results[scene][str(n)] = {"ours": ours, "opensim": osr}
+    ratios: dict = {}
+    print("\ncost ratio = wall time of OpenSim's cheapest integrator / ours (ars443) at each "
+          "error level (target >= 10); '-' = a front does not reach the level")
+    print(f"{'scene':>9} {'n':>4} " + " ".join(f"{lv:>9.0e}" for lv in LEVELS))
+    for scene in SCENES:
+        for n in sizes:
+            row = results[scene][str(n)]
+            ours_pts = [(p["err_m"], p["wall_per_sim_s"]) for p in row["ours"]["ars443"]]
+            os_runs = row["opensim"] if "error" not in row["opensim"] else {}
+            cells = []
+            for lv in LEVELS:
+                w_ours = front_cost(ours_pts, lv)
+                w_os = min((front_cost([(p["err_m"], p["wall_per_sim_s"]) for p in runs
+                                        if "err_m" in p], lv) for runs in os_runs.values()),
+                           key=lambda w: w if np.isfinite(w) else np.inf, default=np.nan)
+                ratio = w_os / w_ours if np.isfinite(w_os) and np.isfinite(w_ours) else np.nan
+                ratios.setdefault(scene, {}).setdefault(str(n), {})[f"{lv:.0e}"] = {
+                    "ratio": ratio, "ours_ms_per_s": w_ours * 1e3,
+                    "opensim_best_ms_per_s": w_os * 1e3}
+                cells.append(f"{ratio:9.1f}" if np.isfinite(ratio) else f"{'-':>9}")
+            print(f"{scene:>9} {n:>4} " + " ".join(cells))
+    img = HERE.parent / "docs" / "images" / "workprecision.png"
+    figure(results, img)
+    doc = {"scenes": SCENES, "sizes": sizes, "levels": LEVELS, "results": results,
+           "ratios": ratios, "versions": {"myotendon": myotendon.__version__,
+                                          "mujoco": mujoco.__version__,
+                                          "python": platform.python_version()},
+           "command": " ".join([Path(sys.executable).name, *sys.argv])}
+    (out_dir / "workprecision.json").write_text(json.dumps(doc, indent=1, default=str) + "\n")
+    print(f"wrote {out_dir / 'workprecision.json'} and {img}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,356 @@
+r"""An error-controlled, third-order coupled method: body and muscles integrated together.
+
+The fixed-step loop (:mod:`myotendon.mujoco.loop`) advances the muscles between MuJoCo's two half
+steps; that split is first order in ``dt`` whatever the muscle method. Here the body state
+``(q, v)`` and every muscle's state ``(a, l_ce)`` are one state of one ODE (docs/model.md §9):
+
+.. math::
+
+    \dot q = v, \qquad M(q)\,\dot v = f(q, v, F_{SE}(l_{mtu}(q), l_{ce})), \qquad
+    \dot a = (u - a)/\tau, \qquad \dot l_{ce} = v_{ce}(a, l_{mtu}(q), l_{ce}),
+
+MuJoCo giving the accelerations for given ``q``, ``v`` and tensions (``mj_fwdPosition``,
+``mj_fwdVelocity``, ``mj_fwdActuation``, ``mj_fwdAcceleration``, ``mj_fwdConstraint``: the
+forward dynamics without integration), and the muscles' equations the force balance of
+docs/model.md §1.
+
+Method ``"ars443"``
+-------------------
+An implicit-explicit Runge-Kutta pair partitioned by component: the body is explicit, the
+muscles implicit. The coefficients are Ascher, Ruuth & Spiteri (1997)'s ARS(4,4,3) (Appl.
+Numer. Math. 25:151, §2.8): third order for the coupled system, the implicit part L-stable and
+stiffly accurate, so the fibre's stiffness at low activation (eigenvalues of ``-1e4 /s`` and
+beyond, growing without bound as ``a -> 0``) costs no step size. Each implicit stage is, per
+muscle, exactly the backward-Euler force balance of the fixed-step ``"implicit"`` method
+(:func:`myotendon.integrate.implicit_l_ce`) with step ``h/2`` from a known fibre length: the
+bracketed Newton solve that holds at ``a = 0``, so the singular explicit velocity relation is
+never evaluated. The implicit tableau's first column is zero: no stage needs the fibre velocity
+of the step's start. Both tableaus end in the step's result (first same as last), so a step
+costs four forward-dynamics evaluations and four balance solves per muscle.
+
+Error control: the embedded second-order solution is the trapezoidal rule on the body (its
+rates at the step's two ends) and a combination of the implicit stages with ``R(inf) = 0``
+(:data:`B_HAT_I`), so a very stiff fibre does not inflate the estimate. The error norm is the
+root mean square of ``err_j / (atol_j + rtol max(|y_j|, |y_j'|))`` over every component, with
+``atol`` per group (joint positions, joint velocities, activations, fibre lengths), and the step
+grows or shrinks by ``0.9 err^(-1/3)`` within [0.2, 5]. A step whose state or tension is not
+finite, or whose tension passes :data:`~myotendon.mujoco.stages.DIVERGED_F_NORM` ``F_max``, is
+a *failed* step: retried at a quarter of its size (counted apart from error-test rejections).
+
+Events: the excitation is piecewise constant (held over each interval of the excitation grid,
+as in the fixed-step loop); steps end exactly at each change and at each output time, so the
+error control never straddles a discontinuity, and the activation's time constant is the one
+of the step's start (a held excitation is never crossed).
+
+Scope: MuJoCo tendon paths, hinge and slide joints (``nq = nv``), open-loop excitation, no
+applied-force or termination kinds; MuJoCo's joint limits and equality constraints act through
+its constraint solver, but its contacts are for the fixed-step loop (contacts switch the
+dynamics at every touch).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import types
+from numpy.typing import NDArray
+
+from myotendon._jit import kernel
+from myotendon.integrate import implicit_l_ce
+from myotendon.mtu import tension
+from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco into LLVM's symbol table)
+from myotendon.mujoco.stages import DIVERGED, DIVERGED_F_NORM, QMAX, RUNNING
+from myotendon.params import P_F_MAX, P_TAU, P_TAU_DEACT
+
+__all__ = ["AE", "AI", "B_HAT_E", "B_HAT_I", "Body", "K_ACCEPTED", "K_EVALS", "K_FAILED",
+           "K_REJECTED", "K_ROW", "K_STATUS", "N_K", "integrate_chunk"]
+
+_SIG = types.void(types.uintp, types.uintp)
+mj_fwdPosition = types.ExternalFunction("mj_fwdPosition", _SIG)
+mj_fwdVelocity = types.ExternalFunction("mj_fwdVelocity", _SIG)
+mj_fwdActuation = types.ExternalFunction("mj_fwdActuation", _SIG)
+mj_fwdAcceleration = types.ExternalFunction("mj_fwdAcceleration", _SIG)
+mj_fwdConstraint = types.ExternalFunction("mj_fwdConstraint", _SIG)
+
+# --- the tableaus (Ascher, Ruuth & Spiteri 1997, ARS(4,4,3)) ----------------------------------
+
+AE = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
+               [1 / 2, 0.0, 0.0, 0.0, 0.0],
+               [11 / 18, 1 / 18, 0.0, 0.0, 0.0],
+               [5 / 6, -5 / 6, 1 / 2, 0.0, 0.0],
+               [1 / 4, 7 / 4, 3 / 4, -7 / 4, 0.0]])
+"""Explicit tableau (the body); its last row is its weights."""
+AI = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
+               [0.0, 1 / 2, 0.0, 0.0, 0.0],
+               [0.0, 1 / 6, 1 / 2, 0.0, 0.0],
+               [0.0, -1 / 2, 1 / 2, 1 / 2, 0.0],
+               [0.0, 3 / 2, -3 / 2, 1 / 2, 1 / 2]])
+"""Implicit tableau (the muscles), diagonal 1/2; its last row is its weights."""
+GAMMA = 0.5
+
+
+def _embedded_implicit() -> NDArray[np.float64]:
+    # second order (sum 1, b.c = 1/2), R(inf) = 0 (b A^-1 1 = 1), from the implicit stages
+    # 2..5, the third-order condition missed by 0.02 (a moderate error constant)
+    a, c = AI[1:, 1:], AE.sum(axis=1)[1:]
+    m = np.vstack([np.ones(4), c, np.linalg.solve(a, np.ones(4))])
+    null = np.linalg.svd(m)[2][-1]
+    b = AI[4, 1:] - 0.02 * null / (null @ c**2)
+    return np.concatenate([[0.0], b])
+
+
+B_HAT_I = _embedded_implicit()
+"""Embedded weights of the implicit part (second order, ``R(inf) = 0``)."""
+B_HAT_E = np.array([0.5, 0.0, 0.0, 0.0, 0.5])
+"""Embedded weights of the explicit part: the trapezoidal rule (the rate at the step's end is
+the next step's first stage, computed anyway)."""
+
+K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT = range(8)
+"""Indices into the counters of :func:`integrate_chunk`: status, next record row, accepted,
+rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics evaluations,
+current excitation segment, next output time."""
+N_K = 8
+
+H_MIN = 1e-12
+"""Smallest step [s]: a failed step below it ends the run (diverged)."""
+
+
+class Body(NamedTuple):
+    """MuJoCo as the method sees it: pointers, and NumPy views on ``mjData``."""
+
+    m_ptr: int
+    d_ptr: int
+    qpos: NDArray[np.float64]
+    qvel: NDArray[np.float64]
+    qacc: NDArray[np.float64]
+    ctrl: NDArray[np.float64]
+    ten_length: NDArray[np.float64]
+
+
+@kernel(inline="always")
+def _positions(body, ten_id, q, v, l_mtu):
+    """Write ``(q, v)``, run MuJoCo's position and velocity stages, read each path's length."""
+    for j in range(q.shape[0]):
+        body.qpos[j] = q[j]
+        body.qvel[j] = v[j]
+    mj_fwdPosition(body.m_ptr, body.d_ptr)
+    mj_fwdVelocity(body.m_ptr, body.d_ptr)
+    for i in range(ten_id.shape[0]):
+        l_mtu[i] = body.ten_length[ten_id[i]]
+
+
+@kernel(inline="always")
+def _accelerations(body, act_id, p, l_mtu, l_ce, acc):
+    """Tensions at ``(l_mtu, l_ce)`` onto the tendons, MuJoCo's acceleration stages, ``acc =
+    qacc``. Returns False where a tension or an acceleration is not finite or absurd."""
+    for i in range(act_id.shape[0]):
+        f = tension(p, i, l_mtu[i], l_ce[i])
+        if not f <= DIVERGED_F_NORM * p[P_F_MAX, i]:
+            return False
+        body.ctrl[act_id[i]] = -f
+    mj_fwdActuation(body.m_ptr, body.d_ptr)
+    mj_fwdAcceleration(body.m_ptr, body.d_ptr)
+    mj_fwdConstraint(body.m_ptr, body.d_ptr)
+    for j in range(acc.shape[0]):
+        acc[j] = body.qacc[j]
+        if not abs(acc[j]) <= QMAX:
+            return False
+    return True
+
+
+@kernel
+def start_rates(body, ten_id, act_id, p, q, v, l_ce, acc, l_mtu):
+    """The body's accelerations at a state (the first stage of the first step)."""
+    _positions(body, ten_id, q, v, l_mtu)
+    return _accelerations(body, act_id, p, l_mtu, l_ce, acc)
+
+
+@kernel
+def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, record_steps,
+                    t_end, rtol, atol, h_fixed, h_max, state, t_h, rec_t, rec_q, rec_v, rec_a,
+                    rec_l, rec_vce, rec_lmtu, rec_u, k, work):
+    """Integrate from ``t_h[0]`` toward ``t_end`` until the end or a full record.
+
+    ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), padded to
+    ``max(nv, n)``, and ``a``, ``l_ce``, ``v_ce`` in the next three rows (see
+    :func:`myotendon.mujoco.coupled._state_rows`). ``t_h`` = ``[t, h]`` (time and proposed step).
+    Excitation: ``u_rows[s]`` held on ``[t_breaks[s], t_breaks[s + 1])``. A record row is written
+    at each output time ``t_out`` (steps end on them) and, with ``record_steps``, after every
+    accepted step. ``atol`` per group ``(q, v, a, l_ce)``; ``h_fixed > 0`` takes steps of that
+    size with no error control (for convergence studies). ``k`` the counters (:data:`K_STATUS`
+    ...), ``work`` scratch of shape ``(26, max(nv, n))``.
+    """
+    nv = body.qvel.shape[0]
+    n = ten_id.shape[0]
+    q = state[0, :nv]
+    v = state[1, :nv]
+    acc = state[2, :nv]
+    a = state[3, :n]
+    l_ce = state[4, :n]
+    v_ce = state[5, :n]
+    # stage arrays: rates of the explicit part (velocity, acceleration) and of the implicit
+    # part (activation, fibre) at each of the five stages
+    ke_q = work[0:5, :nv]
+    ke_v = work[5:10, :nv]
+    ki_a = work[10:15, :n]
+    ki_l = work[15:20, :n]
+    qs = work[20, :nv]
+    vs = work[21, :nv]
+    a_s = work[22, :n]
+    l_s = work[23, :n]
+    l_mtu = work[24, :n]
+    u = work[25, :n]
+    t = t_h[0]
+    h = t_h[1]
+    n_seg = u_rows.shape[0]
+    while t < t_end and k[K_STATUS] == RUNNING:
+        if k[K_ROW] >= rec_t.shape[0]:
+            break
+        while k[K_SEG] + 1 < n_seg and t_breaks[k[K_SEG] + 1] <= t:
+            k[K_SEG] += 1
+        seg = k[K_SEG]
+        for i in range(n):
+            u[i] = u_rows[seg, i]
+        # the step ends at the next excitation change, output time or the end, whichever first
+        stop = t_end
+        if seg + 1 < n_seg and t_breaks[seg + 1] < stop:
+            stop = t_breaks[seg + 1]
+        while k[K_OUT] < t_out.shape[0] and t_out[k[K_OUT]] <= t:
+            k[K_OUT] += 1
+        if k[K_OUT] < t_out.shape[0] and t_out[k[K_OUT]] < stop:
+            stop = t_out[k[K_OUT]]
+        h_try = h_fixed if h_fixed > 0.0 else min(h, h_max)
+        clipped = t + h_try >= stop - 1e-12 * max(1.0, abs(stop))
+        if clipped:
+            h_try = stop - t
+        ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce,
+                       ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
+        if not ok:
+            k[K_FAILED] += 1
+            h = 0.25 * h_try
+            if h < H_MIN or h_fixed > 0.0:
+                k[K_STATUS] = DIVERGED
+                break
+            continue
+        if h_fixed > 0.0:
+            err = 0.0
+        else:
+            err = _error_norm(h_try, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s,
+                              rtol, atol)
+        if err > 1.0:
+            k[K_REJECTED] += 1
+            h = h_try * max(0.2, 0.9 * err ** (-1.0 / 3.0))
+            continue
+        # accept: the last stage is the new state (both tableaus are stiffly accurate)
+        for j in range(nv):
+            q[j] = qs[j]
+            v[j] = vs[j]
+            acc[j] = ke_v[4, j]
+        for i in range(n):
+            a[i] = a_s[i]
+            l_ce[i] = l_s[i]
+            v_ce[i] = ki_l[4, i]
+        t = stop if clipped else t + h_try
+        k[K_ACCEPTED] += 1
+        factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-1.0 / 3.0)))
+        # a step cut short by an event or an output keeps the size the error asked for
+        h_next = h_try * factor
+        h = max(h, h_next) if clipped else h_next
+        at_out = k[K_OUT] < t_out.shape[0] and abs(t_out[k[K_OUT]] - t) <= 1e-12 * max(1.0, t)
+        if record_steps or at_out:
+            r = k[K_ROW]
+            rec_t[r] = t
+            for j in range(nv):
+                rec_q[r, j] = q[j]
+                rec_v[r, j] = v[j]
+            for i in range(n):
+                rec_a[r, i] = a[i]
+                rec_l[r, i] = l_ce[i]
+                rec_vce[r, i] = v_ce[i]
+                rec_lmtu[r, i] = l_mtu[i]
+                rec_u[r, i] = u[i]
+            k[K_ROW] = r + 1
+        if at_out:
+            k[K_OUT] += 1
+    t_h[0] = t
+    t_h[1] = h
+
+
+@kernel(inline="always")
+def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, ke_q, ke_v, ki_a, ki_l,
+              qs, vs, a_s, l_s, l_mtu, k):
+    """One ARS(4,4,3) step of size ``h`` from ``(q, v, a, l_ce)`` with ``acc`` its rates; the
+    stage values of the last stage (the new state) are left in ``qs, vs, a_s, l_s`` and every
+    stage's rates in ``ke_*``, ``ki_*``. Returns False on a non-finite or absurd stage."""
+    nv = q.shape[0]
+    n = a.shape[0]
+    for j in range(nv):
+        ke_q[0, j] = v[j]
+        ke_v[0, j] = acc[j]
+    hg = GAMMA * h
+    for s in range(1, 5):
+        for j in range(nv):
+            dq = 0.0
+            dv = 0.0
+            for r in range(s):
+                dq += AE[s, r] * ke_q[r, j]
+                dv += AE[s, r] * ke_v[r, j]
+            qs[j] = q[j] + h * dq
+            vs[j] = v[j] + h * dv
+            if not (abs(qs[j]) <= QMAX and abs(vs[j]) <= QMAX):
+                return False
+        _positions(body, ten_id, qs, vs, l_mtu)
+        for i in range(n):
+            da = 0.0
+            dl = 0.0
+            for r in range(1, s):
+                da += AI[s, r] * ki_a[r, i]
+                dl += AI[s, r] * ki_l[r, i]
+            known_a = a[i] + h * da
+            known_l = l_ce[i] + h * dl
+            # the held excitation is never crossed: the time constant of the step's start
+            tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
+            a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
+            a_i = min(max(a_i, 0.0), 1.0)
+            v_guess = ki_l[s - 1, i] if s > 1 else 0.0
+            l_i = implicit_l_ce(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
+            ki_a[s, i] = (a_i - known_a) / hg
+            ki_l[s, i] = (l_i - known_l) / hg
+            a_s[i] = a_i
+            l_s[i] = l_i
+        k[K_EVALS] += 1
+        if not _accelerations(body, act_id, p, l_mtu, l_s, ke_v[s]):
+            return False
+        for j in range(nv):
+            ke_q[s, j] = vs[j]
+    return True
+
+
+@kernel(inline="always")
+def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, rtol, atol):
+    """RMS of the scaled difference between the third-order step and its embedded pair."""
+    nv = q.shape[0]
+    n = a.shape[0]
+    total = 0.0
+    for j in range(nv):
+        eq = 0.0
+        ev = 0.0
+        for r in range(5):
+            w = AE[4, r] - B_HAT_E[r]
+            eq += w * ke_q[r, j]
+            ev += w * ke_v[r, j]
+        sq = atol[0] + rtol * max(abs(q[j]), abs(qs[j]))
+        sv = atol[1] + rtol * max(abs(v[j]), abs(vs[j]))
+        total += (h * eq / sq) ** 2 + (h * ev / sv) ** 2
+    for i in range(n):
+        ea = 0.0
+        el = 0.0
+        for r in range(1, 5):
+            w = AI[4, r] - B_HAT_I[r]
+            ea += w * ki_a[r, i]
+            el += w * ki_l[r, i]
+        sa = atol[2] + rtol * max(abs(a[i]), abs(a_s[i]))
+        sl = atol[3] + rtol * max(abs(l_ce[i]), abs(l_s[i]))
+        total += (h * ea / sa) ** 2 + (h * el / sl) ** 2
+    return (total / (2 * nv + 2 * n)) ** 0.5

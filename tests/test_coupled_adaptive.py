@@ -1,0 +1,116 @@
+"""The error-controlled coupled method (method="ars443") against the tight SciPy reference of the
+continuous coupled system: order, error control, events, zero activation, scope."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import myotendon.mujoco as mm
+from myotendon.errors import ParameterError
+from myotendon.mujoco.stages import NoForces
+from myotendon.mujoco.coupled import (
+    coupled_reference,
+    piecewise_excitation,
+    simulate_coupled,
+)
+
+
+@pytest.fixture(scope="module")
+def mass():
+    return mm.load_builtin("hanging_mass")
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return mm.load_builtin("planar_arm")
+
+
+def square(t: float) -> float:
+    return 0.8 if (t % 0.5) < 0.25 else 0.05
+
+
+def test_third_order_on_a_smooth_scene(mass):
+    # excitation 0.8 from equilibrium at a = 0.3: the fibre shortens throughout (v_ce < 0, away
+    # from f_V's kink at v = 0), so the solution is smooth; fixed steps, no error control
+    T = 0.1
+    ref = coupled_reference(mass, T, 0.8, a0=0.3, t_eval=[T])
+    errs = []
+    for n_steps in (20, 40, 80, 160):
+        res = simulate_coupled(mass, T, 0.8, a0=0.3, h_fixed=T / n_steps, t_eval=[T])
+        assert res.counters["steps"] == n_steps
+        assert np.all(res.muscles.v_ce[1:] < 0)
+        errs.append(abs(res.qpos[-1, 0] - ref.qpos[-1, 0]))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 2.8), orders
+
+
+@pytest.mark.parametrize("excitation", [0.3, square], ids=["constant", "square"])
+def test_error_follows_the_tolerance(mass, excitation):
+    grid = np.arange(0, 51) * 0.01
+    ref = coupled_reference(mass, 0.5, excitation, t_eval=grid)
+    errs, steps = [], []
+    for rtol in (1e-4, 1e-6, 1e-8):
+        res = mass.simulate(0.5, excitation, method="ars443", rtol=rtol, atol=rtol / 100,
+                            t_eval=grid)
+        assert res.success and res.counters["failed"] == 0
+        np.testing.assert_allclose(res.t, grid, rtol=0, atol=1e-12)
+        errs.append(np.max(np.abs(res.qpos[:, 0] - ref.qpos[:, 0])))
+        steps.append(res.counters["steps"])
+    # tighter tolerances: smaller errors, more steps; the error stays within the tolerance's
+    # reach (the slider moves ~1-2 cm, so rtol x that scale, with a margin for accumulation)
+    assert errs[0] > errs[1] > errs[2], errs
+    assert steps[0] < steps[1] < steps[2]
+    assert errs[2] < 1e-7 and errs[1] < 1e-5, errs
+
+
+def test_steps_end_on_excitation_changes(mass):
+    res = mass.simulate(1.0, square, method="ars443", rtol=1e-6, atol=1e-8)
+    # every step is recorded: the switch times are step ends, and the excitation recorded
+    # after a step is the one held over it
+    for t_switch in (0.25, 0.5, 0.75):
+        assert np.min(np.abs(res.t - t_switch)) < 1e-12
+    held = np.array([square(t - 1e-9) for t in res.t[1:]])
+    np.testing.assert_array_equal(res.muscles.u[1:, 0], held)
+
+
+def test_piecewise_excitation_breaks_only_where_it_changes():
+    table = np.repeat([[0.2], [0.2], [0.0], [1.5]], 3, axis=0)
+    e = piecewise_excitation(table, 1, 0.012, 0.001)
+    assert e.breaks.tolist() == pytest.approx([0.0, 0.006, 0.009], abs=1e-15)
+    assert e.rows[:, 0].tolist() == [0.2, 0.0, 1.0]  # clamped to [0, 1]
+
+
+def test_through_zero_activation_the_arm_never_fails(arm):
+    # random excitations held 0.1 s, 40 % of them exactly zero; muscles start at a = 0 where the
+    # first row is zero: the fibre is at the singular point of the explicit relation, which the
+    # method never evaluates
+    rng = np.random.default_rng(0)
+    rows = rng.uniform(0.0, 1.0, (60, arm.n_muscles))
+    rows[rng.uniform(size=rows.shape) < 0.4] = 0.0
+    rows[0, :3] = 0.0
+    table = np.repeat(rows, 100, axis=0)
+    res = arm.simulate(6.0, table, method="ars443", rtol=1e-5, atol=1e-7,
+                       t_eval=np.arange(0, 601) * 0.01)
+    assert res.success, res.message
+    assert res.counters["failed"] == 0
+    assert np.min(res.muscles.a) == 0.0 and np.all(np.isfinite(res.muscles.f_se))
+    assert np.all(np.isfinite(res.qpos))
+
+
+def test_fixed_step_default_is_unchanged(mass):
+    a = mass.simulate(0.05, 0.3)
+    b = mass.simulate(0.05, 0.3, method="implicit")
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    assert a.meta["method"] == "implicit"
+
+
+def test_bad_arguments_are_named(mass):
+    with pytest.raises(ParameterError, match="rtol"):
+        mass.simulate(0.1, 0.3, rtol=1e-6)  # fixed-step method
+    with pytest.raises(ValueError, match="rtol"):
+        mass.simulate(0.1, 0.3, method="ars443", rtol=-1.0)
+    with pytest.raises(ValueError, match="atol"):
+        mass.simulate(0.1, 0.3, method="ars443", atol=[1e-8, 1e-8])
+    with pytest.raises(ParameterError, match="forces"):
+        mass.simulate(0.1, 0.3, method="ars443", forces=NoForces())
