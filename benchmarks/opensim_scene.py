@@ -95,13 +95,9 @@ def build(n: int, excitation: str = "constant", duration: float = 1.0):
     return model
 
 
-def run(n: int, integrator: str, duration: float, dt: float, sample: float | None,
-        excitation: str = "constant", accuracy: float | None = None) -> dict:
-    import opensim as osim
-
-    osim.Logger.setLevelString("error")  # equilibrateMuscles logs to stdout otherwise
-    osim.Logger.removeFileSink()  # and to ./opensim.log
-    model = build(n, excitation, duration)
+def _integrate_once(osim, model, integrator, duration, dt, sample, accuracy):
+    """One run from the equilibrated start: (wall time of the integration [s], times, slider
+    positions of copy 0, initial tendon force [N])."""
     state = model.initSystem()
     model.equilibrateMuscles(state)
     coord = model.getCoordinateSet().get("lift0")
@@ -141,12 +137,31 @@ def run(n: int, integrator: str, duration: float, dt: float, sample: float | Non
         times.append(duration)
         q.append(coord.getValue(s))
     wall = time.perf_counter() - t0
+    return wall, times, q, f0
+
+
+def run(n: int, integrator: str, duration: float, dt: float, sample: float | None,
+        excitation: str = "constant", accuracy: float | None = None, repeats: int = 1,
+        max_wall: float = 20.0) -> dict:
+    import opensim as osim
+
+    osim.Logger.setLevelString("error")  # equilibrateMuscles logs to stdout otherwise
+    osim.Logger.removeFileSink()  # and to ./opensim.log
+    model = build(n, excitation, duration)
+    walls = []
+    while True:
+        wall, times, q, f0 = _integrate_once(osim, model, integrator, duration, dt, sample,
+                                             accuracy)
+        walls.append(wall)
+        if len(walls) >= repeats or sum(walls) > max_wall:
+            break
+    wall = min(walls)
     # (the Python binding does not expose the step count; with the states trajectory recorded,
     # explicit Euler was checked to take exactly one 1 ms step per ms of simulated time)
     return {"n": n, "integrator": integrator, "dt": dt if integrator == "euler" else None,
             "duration": duration, "wall_s": wall, "wall_per_sim_s": wall / duration,
             "initial_tendon_force_N": f0, "t": times, "q": q, "excitation": excitation,
-            "accuracy": accuracy,
+            "accuracy": accuracy, "repeats_wall_s": walls,
             "opensim": osim.GetVersionAndDate()}
 
 
@@ -159,6 +174,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sample", type=float, default=None)
     parser.add_argument("--excitation", choices=("constant", "square"), default="constant")
     parser.add_argument("--accuracy", type=float, default=None)
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="integrate this many times (while the total stays under "
+                             "--max-wall seconds) and report the fastest")
+    parser.add_argument("--max-wall", type=float, default=20.0)
     args = parser.parse_args(argv)
     try:
         import opensim  # noqa: F401
@@ -166,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"error": f"{type(e).__name__}: {e}"}))
         return 3
     print(json.dumps(run(args.n, args.integrator, args.duration, args.dt, args.sample,
-                          args.excitation, args.accuracy)))
+                          args.excitation, args.accuracy, args.repeats, args.max_wall)))
     return 0
 
 

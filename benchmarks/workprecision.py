@@ -10,12 +10,13 @@ Runge-Kutta-Merson at accuracy 1e-11), the copies being identical. Both engines 
 sample time (OpenSim's Manager.integrate to each sample; ours t_eval), so both have a step of at
 most 10 ms and both meet the square wave's switches exactly.
 
-Methods: ours ``ars443`` (the error-controlled third-order method, rtol 1e-3 ... 1e-10, atol =
+Methods: ours ``ars443`` (the error-controlled third-order method, rtol 1e-2 ... 1e-10, atol =
 rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
 muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
-RungeKutta3 and SemiExplicitEuler2 at accuracy 1e-2 ... 1e-9. Wall time: the whole call per
+and RungeKutta3 at accuracy 1e-2 ... 1e-9. Wall time: the whole call per
 simulated second (ours: simulate() including its set-up; OpenSim: Manager.integrate), the
-median of --repeats runs.
+fastest of --repeats runs (OpenSim's: while their total stays under 10 s). The machine is shared
+and its load swings; the fastest run is the least disturbed one, on both sides.
 
 Cost ratio at an error level: the cheapest OpenSim integrator's wall time over ours
 (``ars443``), each read off its front by log-log interpolation between measured points
@@ -54,9 +55,9 @@ SIZES = (1, 10, 100)
 LEVELS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 SAMPLE = 0.01
 DURATION = 1.0
-OPENSIM_METHODS = ("rkmerson", "rkfeldberg", "rk3", "semiexpliciteuler2")
+OPENSIM_METHODS = ("rkmerson", "rkfeldberg", "rk3")
 OPENSIM_ACCURACY = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
-OURS_RTOL = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
+OURS_RTOL = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 FIXED_DT = (1e-3, 2e-4, 1e-4, 2e-5, 1e-5)
 
 
@@ -100,7 +101,7 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool) -> di
             err = float(np.max(np.abs(res.qpos[:, 0] - ref_q)))
             cnt = res.counters
         out["ars443"].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
-            np.median(walls)) / DURATION, "counters": cnt})
+            np.min(walls)) / DURATION, "counters": cnt})
     for dt in (FIXED_DT[::2] if quick else FIXED_DT):
         every = round(SAMPLE / dt)
         walls = []
@@ -111,11 +112,12 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool) -> di
         on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
         err = float(np.max(np.abs(res.qpos[on_grid, 0] - ref_q)))
         out["implicit"].append({"dt": dt, "err_m": err,
-                                "wall_per_sim_s": float(np.median(walls)) / DURATION})
+                                "wall_per_sim_s": float(np.min(walls)) / DURATION})
     return out
 
 
-def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool) -> dict:
+def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
+                 repeats: int) -> dict:
     key = f"{scene}/{n}"
     if key in cache and not fresh:
         return cache[key]
@@ -132,7 +134,8 @@ def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool) -> d
     for method in OPENSIM_METHODS:
         out[method] = []
         for acc in accs:
-            r = opensim(["--n", str(n), "--integrator", method, "--accuracy", str(acc), *args])
+            r = opensim(["--n", str(n), "--integrator", method, "--accuracy", str(acc),
+                         "--repeats", str(repeats), "--max-wall", "10", *args])
             if "error" in r:
                 out[method].append({"accuracy": acc, "error": r["error"]})
                 continue
@@ -141,7 +144,7 @@ def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool) -> d
                                 / DURATION})
             print(f"  OpenSim {scene} n={n} {method} acc {acc:g}: err {err:.2e} m, "
                   f"{r['wall_s'] / DURATION * 1e3:.1f} ms/s", flush=True)
-            if r["wall_s"] > 120:  # tighter accuracies only cost more
+            if r["wall_s"] > 60:  # tighter accuracies only cost more
                 break
     cache[key] = out
     return out
@@ -192,7 +195,7 @@ def figure(results: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="fewer points, 1 repeat")
     parser.add_argument("--fresh", action="store_true", help="rerun OpenSim (no cache)")
     parser.add_argument("--sizes", default="1,10,100")
@@ -230,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"  ours {scene} n={n} ars443 rtol {p['rtol']:g}: err "
                           f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s, "
                           f"{p['counters']}", flush=True)
-                osr = opensim_runs(scene, n, cache, args.fresh, args.quick)
+                osr = opensim_runs(scene, n, cache, args.fresh, args.quick, args.repeats)
                 cache_path.write_text(json.dumps(cache, indent=1) + "\n")
                 results[scene][str(n)] = {"ours": ours, "opensim": osr}
     ratios: dict = {}

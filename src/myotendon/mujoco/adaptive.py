@@ -172,9 +172,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
                     rec_l, rec_vce, rec_lmtu, rec_u, k, work):
     """Integrate from ``t_h[0]`` toward ``t_end`` until the end or a full record.
 
-    ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), padded to
-    ``max(nv, n)``, and ``a``, ``l_ce``, ``v_ce`` in the next three rows (see
-    :func:`myotendon.mujoco.coupled._state_rows`). ``t_h`` = ``[t, h]`` (time and proposed step).
+    ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), ``a``,
+    ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` = ``[t, h]`` (time and proposed step).
     Excitation: ``u_rows[s]`` held on ``[t_breaks[s], t_breaks[s + 1])``. A record row is written
     at each output time ``t_out`` (steps end on them) and, with ``record_steps``, after every
     accepted step. ``atol`` per group ``(q, v, a, l_ce)``; ``h_fixed > 0`` takes steps of that
@@ -224,7 +223,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
         clipped = t + h_try >= stop - 1e-12 * max(1.0, abs(stop))
         if clipped:
             h_try = stop - t
-        ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce,
+        ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
                        ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
         if not ok:
             k[K_FAILED] += 1
@@ -278,8 +277,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
 
 
 @kernel(inline="always")
-def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, ke_q, ke_v, ki_a, ki_l,
-              qs, vs, a_s, l_s, l_mtu, k):
+def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, ke_q, ke_v, ki_a,
+              ki_l, qs, vs, a_s, l_s, l_mtu, k):
     """One ARS(4,4,3) step of size ``h`` from ``(q, v, a, l_ce)`` with ``acc`` its rates; the
     stage values of the last stage (the new state) are left in ``qs, vs, a_s, l_s`` and every
     stage's rates in ``ke_*``, ``ki_*``. Returns False on a non-finite or absurd stage."""
@@ -288,6 +287,9 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, ke_q, ke_
     for j in range(nv):
         ke_q[0, j] = v[j]
         ke_v[0, j] = acc[j]
+    for i in range(n):
+        ki_l[0, i] = v_ce[i]
+        ki_a[0, i] = 0.0
     hg = GAMMA * h
     for s in range(1, 5):
         for j in range(nv):
@@ -313,7 +315,9 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, ke_q, ke_
             tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
             a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
             a_i = min(max(a_i, 0.0), 1.0)
-            v_guess = ki_l[s - 1, i] if s > 1 else 0.0
+            # Newton starts from the last stage's fibre rate (the step's start: the last step's
+            # end rate)
+            v_guess = ki_l[s - 1, i] if s > 1 else ki_l[0, i]
             l_i = implicit_l_ce(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
             ki_a[s, i] = (a_i - known_a) / hg
             ki_l[s, i] = (l_i - known_l) / hg

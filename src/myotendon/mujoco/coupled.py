@@ -185,7 +185,7 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     form_name = formulation
     form = formulation_code(formulation)
     q, v, a, l_ce = _initial_state(model, exc, qpos0, qvel0, key, a0, formulation)
-    d = mujoco.MjData(m)
+    d = _data(model)
     body = ad.Body(m._address, d._address, d.qpos, d.qvel, d.qacc, d.ctrl, d.ten_length)
     width = max(m.nv, n)
     state = np.zeros((6, width))
@@ -214,6 +214,18 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
         rec.grow()
     return _result(model, rec, k, t_h[0], duration, exc, form, form_name, method, rtol,
                    atol_arr, h_fixed, dt, t_start)
+
+
+def _data(model: Any) -> mujoco.MjData:
+    """The model's MjData for error-controlled runs, made once (allocating one costs
+    milliseconds, more than a short run) and reset for each run."""
+    d = getattr(model, "_coupled_data", None)
+    if d is None:
+        d = mujoco.MjData(model.mj_model)
+        model._coupled_data = d
+    else:
+        mujoco.mj_resetData(model.mj_model, d)
+    return d
 
 
 class _Record:
