@@ -26,6 +26,12 @@ Cost ratio at an error level: the cheapest OpenSim integrator's wall time over o
 
 prints the ratios, writes benchmarks/out/workprecision.json and docs/images/workprecision.png.
 OpenSim's runs are cached in benchmarks/out/workprecision_opensim.json (--fresh reruns them).
+
+``--end-only``: no stops on the way for either engine (one call to 1 s; OpenSim's
+Manager.integrate(1.0), ours t_eval=[1.0]), the error at t = 1 s only; OpenSim then pays no
+per-call cost of stopping every 10 ms (about 0.7-0.9 ms a call measured here), and neither
+engine's step is capped. Writes workprecision_end.json/png, caches in
+workprecision_end_opensim.json.
 """
 
 from __future__ import annotations
@@ -86,8 +92,10 @@ def front_cost(points: list[tuple[float, float]], level: float) -> float:
     return best
 
 
-def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool) -> dict:
-    grid = np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE
+def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
+              end_only: bool = False) -> dict:
+    grid = (np.array([DURATION]) if end_only
+            else np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE)
     exc = excitation(scene, n)
     out = {"ars443": [], "implicit": []}
     rtols = OURS_RTOL[::2] if quick else OURS_RTOL
@@ -98,32 +106,34 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool) -> di
             res = model.simulate(DURATION, exc, method="ars443", rtol=rtol, atol=rtol / 100,
                                  t_eval=grid)
             walls.append(time.perf_counter() - t0)
-            err = float(np.max(np.abs(res.qpos[:, 0] - ref_q)))
+            err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
+                        else np.max(np.abs(res.qpos[:, 0] - ref_q)))
             cnt = res.counters
         out["ars443"].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
             np.min(walls)) / DURATION, "counters": cnt})
     for dt in (FIXED_DT[::2] if quick else FIXED_DT):
-        every = round(SAMPLE / dt)
+        every = round((DURATION if end_only else SAMPLE) / dt)
         walls = []
         for _ in range(repeats):
             t0 = time.perf_counter()
             res = model.simulate(DURATION, exc, dt=dt, every=every, moment_arms=False)
             walls.append(time.perf_counter() - t0)
         on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
-        err = float(np.max(np.abs(res.qpos[on_grid, 0] - ref_q)))
+        err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
+                    else np.max(np.abs(res.qpos[on_grid, 0] - ref_q)))
         out["implicit"].append({"dt": dt, "err_m": err,
                                 "wall_per_sim_s": float(np.min(walls)) / DURATION})
     return out
 
 
 def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
-                 repeats: int) -> dict:
-    key = f"{scene}/{n}"
+                 repeats: int, end_only: bool = False) -> dict:
+    key = f"end:{scene}/{n}" if end_only else f"{scene}/{n}"
     if key in cache and not fresh:
         return cache[key]
     args = ["--excitation", scene, "--duration", str(DURATION), "--sample", str(SAMPLE)]
     ref = cache.get(f"{scene}/ref")
-    if ref is None or fresh:
+    if ref is None or (fresh and not end_only):
         ref = opensim(["--n", "1", "--integrator", "rkmerson", "--accuracy", "1e-11", *args])
         if "error" in ref:
             return {"error": ref["error"]}
@@ -135,11 +145,13 @@ def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
         out[method] = []
         for acc in accs:
             r = opensim(["--n", str(n), "--integrator", method, "--accuracy", str(acc),
-                         "--repeats", str(repeats), "--max-wall", "10", *args])
+                         "--repeats", str(repeats), "--max-wall", "10",
+                         *(args[:-2] if end_only else args)])
             if "error" in r:
                 out[method].append({"accuracy": acc, "error": r["error"]})
                 continue
-            err = float(np.max(np.abs(np.array(r["q"]) - q_ref)))
+            err = float(abs(r["q"][-1] - q_ref[-1]) if end_only
+                        else np.max(np.abs(np.array(r["q"]) - q_ref)))
             out[method].append({"accuracy": acc, "err_m": err, "wall_per_sim_s": r["wall_s"]
                                 / DURATION})
             print(f"  OpenSim {scene} n={n} {method} acc {acc:g}: err {err:.2e} m, "
@@ -150,13 +162,14 @@ def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
     return out
 
 
-def figure(results: dict, path: Path) -> None:
+def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), sharex=True, sharey=True)
+    fig, axes = plt.subplots(2, len(sizes), figsize=(4.4 * len(sizes), 7.5), sharex=True,
+                             sharey=True, squeeze=False)
     styles = {"ars443": ("C0", "o-", "ours: ars443 (adaptive, 3rd order)"),
               "implicit": ("C0", "s:", "ours: fixed-step implicit"),
               "rkmerson": ("C3", "^-", "OpenSim RK-Merson"),
@@ -164,7 +177,7 @@ def figure(results: dict, path: Path) -> None:
               "rk3": ("C2", "d-", "OpenSim RK3"),
               "semiexpliciteuler2": ("C4", "x-", "OpenSim SemiExplicitEuler2")}
     for r, scene in enumerate(SCENES):
-        for c, n in enumerate(SIZES):
+        for c, n in enumerate(sizes):
             ax = axes[r, c]
             row = results[scene][str(n)]
             for name, runs in [*row["ours"].items(), *row.get("opensim", {}).items()]:
@@ -183,10 +196,13 @@ def figure(results: dict, path: Path) -> None:
             if r == 1:
                 ax.set_xlabel("wall time per simulated second [ms]")
             if c == 0:
-                ax.set_ylabel("max |slider error| [m]")
+                ax.set_ylabel("|slider error at 1 s| [m]" if end_only
+                              else "max |slider error| over 1 s [m]")
             ax.set_ylim(1e-11, 1e-1)
     axes[0, 0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("Work-precision on the hanging-mass scene (benchmarks/workprecision.py)")
+    how = ("one call to 1 s, error at the end" if end_only
+           else "stopping every 10 ms, largest error at those times")
+    fig.suptitle(f"Work-precision on the hanging-mass scene ({how}; benchmarks/workprecision.py)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -199,13 +215,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer points, 1 repeat")
     parser.add_argument("--fresh", action="store_true", help="rerun OpenSim (no cache)")
     parser.add_argument("--sizes", default="1,10,100")
+    parser.add_argument("--end-only", action="store_true",
+                        help="no stops on the way: one call to 1 s each, error at t = 1 s only")
     args = parser.parse_args(argv)
     if args.quick:
         args.repeats = 1
     sizes = tuple(int(s) for s in args.sizes.split(","))
     out_dir = HERE / "out"
     out_dir.mkdir(exist_ok=True)
-    cache_path = out_dir / "workprecision_opensim.json"
+    cache_path = out_dir / ("workprecision_end_opensim.json" if args.end_only
+                            else "workprecision_opensim.json")
     cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
     grid = np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE
     results: dict = {}
@@ -228,12 +247,14 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{scene}: our reference (DOP853, rtol 1e-13) in "
                           f"{time.perf_counter() - t0:.1f} s", flush=True)
                 model.simulate(0.01, excitation(scene, n), method="ars443")  # compile/load
-                ours = ours_runs(model, scene, n, ref_q, args.repeats, args.quick)
+                ours = ours_runs(model, scene, n, ref_q, args.repeats, args.quick,
+                                 args.end_only)
                 for p in ours["ars443"]:
                     print(f"  ours {scene} n={n} ars443 rtol {p['rtol']:g}: err "
                           f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s, "
                           f"{p['counters']}", flush=True)
-                osr = opensim_runs(scene, n, cache, args.fresh, args.quick, args.repeats)
+                osr = opensim_runs(scene, n, cache, args.fresh, args.quick, args.repeats,
+                                   args.end_only)
                 cache_path.write_text(json.dumps(cache, indent=1) + "\n")
                 results[scene][str(n)] = {"ours": ours, "opensim": osr}
     ratios: dict = {}
@@ -257,15 +278,17 @@ def main(argv: list[str] | None = None) -> int:
                     "opensim_best_ms_per_s": w_os * 1e3}
                 cells.append(f"{ratio:9.1f}" if np.isfinite(ratio) else f"{'-':>9}")
             print(f"{scene:>9} {n:>4} " + " ".join(cells))
-    img = HERE.parent / "docs" / "images" / "workprecision.png"
-    figure(results, img)
+    tag = "_end" if args.end_only else ""
+    img = HERE.parent / "docs" / "images" / f"workprecision{tag}.png"
+    figure(results, img, sizes, args.end_only)
     doc = {"scenes": SCENES, "sizes": sizes, "levels": LEVELS, "results": results,
            "ratios": ratios, "versions": {"myotendon": myotendon.__version__,
                                           "mujoco": mujoco.__version__,
                                           "python": platform.python_version()},
            "command": " ".join([Path(sys.executable).name, *sys.argv])}
-    (out_dir / "workprecision.json").write_text(json.dumps(doc, indent=1, default=str) + "\n")
-    print(f"wrote {out_dir / 'workprecision.json'} and {img}")
+    (out_dir / f"workprecision{tag}.json").write_text(json.dumps(doc, indent=1, default=str)
+                                                      + "\n")
+    print(f"wrote {out_dir / f'workprecision{tag}.json'} and {img}")
     return 0
 
 
