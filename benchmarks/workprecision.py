@@ -15,7 +15,8 @@ rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4
 muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
 and RungeKutta3 at accuracy 1e-2 ... 1e-9. Wall time: the whole call per
 simulated second (ours: simulate() including its set-up; OpenSim: Manager.integrate), the
-fastest of --repeats runs (OpenSim's: while their total stays under 10 s). The machine is shared
+fastest of --repeats runs (while their total stays under 5 s, OpenSim's 10 s). An integrator's
+sweep stops once its error is below a tenth of the smallest level. The machine is shared
 and its load swings; the fastest run is the least disturbed one, on both sides.
 
 Cost ratio at an error level: the cheapest OpenSim integrator's wall time over ours
@@ -52,7 +53,7 @@ sys.path.insert(0, str(HERE))
 
 import myotendon  # noqa: E402
 import myotendon.mujoco as mm  # noqa: E402
-from myotendon.mujoco.coupled import coupled_reference  # noqa: E402
+from myotendon.mujoco.coupled import Excitation, coupled_reference  # noqa: E402
 
 from coupled import muscle_table, opensim, scene_xml  # noqa: E402
 
@@ -68,9 +69,25 @@ FIXED_DT = (1e-3, 2e-4, 1e-4, 2e-5, 1e-5)
 
 
 def excitation(scene: str, n: int):
+    """The scene's excitation as a function of time (for the reference)."""
     if scene == "constant":
         return 0.3
     return lambda t: np.full(n, 0.8 if (t % 0.5) < 0.25 else 0.05)
+
+
+def timed_excitation(scene: str, n: int, dt: float | None = None):
+    """The same excitation built before the clock starts, as OpenSim's function is: for
+    ars443 the piecewise-constant form (its switch times and values), for the fixed-step loop
+    the table at its step times (a Python callable would be asked at every 1 ms grid point
+    inside the timed call)."""
+    if scene == "constant":
+        return 0.3
+    if dt is None:
+        half = np.arange(0, int(DURATION / 0.25) + 1)
+        return Excitation(breaks=half * 0.25,
+                          rows=np.where((half % 2 == 0)[:, None], 0.8, 0.05) * np.ones((1, n)))
+    f = excitation(scene, n)
+    return np.array([f(k * dt) for k in range(round(DURATION / dt) + 1)])
 
 
 def front_cost(points: list[tuple[float, float]], level: float) -> float:
@@ -96,12 +113,12 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
               end_only: bool = False) -> dict:
     grid = (np.array([DURATION]) if end_only
             else np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE)
-    exc = excitation(scene, n)
+    exc = timed_excitation(scene, n)
     out = {"ars443": [], "implicit": []}
     rtols = OURS_RTOL[::2] if quick else OURS_RTOL
     for rtol in rtols:
         walls, err, cnt = [], float("nan"), {}
-        for _ in range(repeats):
+        while len(walls) < repeats and sum(walls) < 5.0:
             t0 = time.perf_counter()
             res = model.simulate(DURATION, exc, method="ars443", rtol=rtol, atol=rtol / 100,
                                  t_eval=grid)
@@ -113,10 +130,11 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
             np.min(walls)) / DURATION, "counters": cnt})
     for dt in (FIXED_DT[::2] if quick else FIXED_DT):
         every = round((DURATION if end_only else SAMPLE) / dt)
+        table = timed_excitation(scene, n, dt)
         walls = []
-        for _ in range(repeats):
+        while len(walls) < repeats and sum(walls) < 5.0:
             t0 = time.perf_counter()
-            res = model.simulate(DURATION, exc, dt=dt, every=every, moment_arms=False)
+            res = model.simulate(DURATION, table, dt=dt, every=every, moment_arms=False)
             walls.append(time.perf_counter() - t0)
         on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
         err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
@@ -156,7 +174,7 @@ def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
                                 / DURATION})
             print(f"  OpenSim {scene} n={n} {method} acc {acc:g}: err {err:.2e} m, "
                   f"{r['wall_s'] / DURATION * 1e3:.1f} ms/s", flush=True)
-            if r["wall_s"] > 60:  # tighter accuracies only cost more
+            if r["wall_s"] > 60 or err < LEVELS[-1] / 10:  # tighter ones cost more, tell less
                 break
     cache[key] = out
     return out
@@ -246,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
                     ref_q = ref.qpos[:, 0]
                     print(f"{scene}: our reference (DOP853, rtol 1e-13) in "
                           f"{time.perf_counter() - t0:.1f} s", flush=True)
-                model.simulate(0.01, excitation(scene, n), method="ars443")  # compile/load
+                model.simulate(0.01, timed_excitation(scene, n), method="ars443")  # compile
                 ours = ours_runs(model, scene, n, ref_q, args.repeats, args.quick,
                                  args.end_only)
                 for p in ours["ars443"]:
