@@ -147,11 +147,11 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
 def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
                  repeats: int, end_only: bool = False) -> dict:
     key = f"end:{scene}/{n}" if end_only else f"{scene}/{n}"
-    if key in cache and not fresh:
+    if key in cache and not (fresh is True or (fresh and n in fresh)):
         return cache[key]
     args = ["--excitation", scene, "--duration", str(DURATION), "--sample", str(SAMPLE)]
     ref = cache.get(f"{scene}/ref")
-    if ref is None or (fresh and not end_only):
+    if ref is None or (fresh is True and not end_only):
         ref = opensim(["--n", "1", "--integrator", "rkmerson", "--accuracy", "1e-11", *args])
         if "error" in ref:
             return {"error": ref["error"]}
@@ -216,7 +216,6 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool) ->
             if c == 0:
                 ax.set_ylabel("|slider error at 1 s| [m]" if end_only
                               else "max |slider error| over 1 s [m]")
-            ax.set_ylim(1e-11, 1e-1)
     axes[0, 0].legend(fontsize=7, loc="lower left")
     how = ("one call to 1 s, error at the end" if end_only
            else "stopping every 10 ms, largest error at those times")
@@ -232,6 +231,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="fewer points, 1 repeat")
     parser.add_argument("--fresh", action="store_true", help="rerun OpenSim (no cache)")
+    parser.add_argument("--fresh-sizes", default="",
+                        help="rerun OpenSim for these sizes only, e.g. 1 (the others cached)")
     parser.add_argument("--sizes", default="1,10,100")
     parser.add_argument("--end-only", action="store_true",
                         help="no stops on the way: one call to 1 s each, error at t = 1 s only")
@@ -239,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         args.repeats = 1
     sizes = tuple(int(s) for s in args.sizes.split(","))
+    if args.fresh_sizes and not args.fresh:
+        args.fresh = tuple(int(s) for s in args.fresh_sizes.split(","))
     out_dir = HERE / "out"
     out_dir.mkdir(exist_ok=True)
     cache_path = out_dir / ("workprecision_end_opensim.json" if args.end_only
