@@ -5,7 +5,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+# A second environment with the MuJoCo 3.x release that myo-sim's pin (mujoco<4) selects,
+# installed in one command as a user would: our package, myo-sim and their dependencies
+MJ3_VENV := .venv-mujoco3
+MJ3_STAMP := $(MJ3_VENV)/.installed
+
+.PHONY: demo test test-mujoco3 bench clean
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,11 +24,23 @@ $(STAMP): pyproject.toml Makefile
 demo: $(STAMP)
 	$(BIN)/myotendon demo --out results --overwrite
 
-test: $(STAMP)
+$(MJ3_STAMP): pyproject.toml Makefile
+	test -x $(MJ3_VENV)/bin/python || $(PYTHON) -m venv $(MJ3_VENV)
+	$(MJ3_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(MJ3_VENV)/bin/python -m pip install --quiet -e '.[test]' myo-sim 'mujoco<4'
+	touch $(MJ3_STAMP)
+
+test: $(STAMP) test-mujoco3
 	$(BIN)/python -m pytest
+
+# myo-sim's elbow and legs loaded, converted and run on MuJoCo 3.x (a Numba cache of its own:
+# the package's cache belongs to the main environment)
+test-mujoco3: $(MJ3_STAMP)
+	NUMBA_CACHE_DIR=$(MJ3_VENV)/numba-cache $(MJ3_VENV)/bin/python -m pytest -q \
+		-p no:cacheprovider -m myo_sim tests/test_interop_mujoco.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/kernel.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) $(MJ3_VENV) results .pytest_cache

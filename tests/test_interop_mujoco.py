@@ -216,6 +216,7 @@ def _myo_sim():
     return myo_sim
 
 
+@pytest.mark.myo_sim
 @pytest.mark.parametrize("name, n_muscles, fallbacks", [("myoelbow", 6, []),
                                                         ("myolegs", 80, ["glmax3_r", "glmax3_l"])])
 def test_myo_sim_models_convert(name, n_muscles, fallbacks):
@@ -234,6 +235,27 @@ def test_myo_sim_models_convert(name, n_muscles, fallbacks):
     fid = conversion_fidelity(conv, n=9)
     assert np.all(np.isfinite(fid.rms_active)) and fid.no_solution.sum() == 0
     assert math.isfinite(float(np.median(fid.rms_active)))
+
+
+@pytest.mark.myo_sim
+def test_myo_sim_elbow_runs_in_the_coupled_loop():
+    # the compiled loop on the MuJoCo release in use (make test-mujoco3 runs this on 3.x):
+    # the converted flexors, fully excited, flex the elbow far beyond where it settles unexcited
+    myo_sim = _myo_sim()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = mi.load(myo_sim.load_spec("myoelbow"))
+    flexors = [i for i, n in enumerate(model.names) if n.startswith(("BIC", "BRA"))]
+    assert len(flexors) == 3
+    angle = []
+    for u in (0.0, 1.0):
+        excitation = np.zeros(model.n_muscles)
+        excitation[flexors] = u
+        res = model.simulate(0.3, excitation)
+        assert res.status == 0, res.message
+        assert np.all(np.isfinite(res.qpos)) and np.all(res.muscles.f_se >= 0)
+        angle.append(float(res.qpos[-1, 0]))
+    assert angle[1] > angle[0] + 1.0
 
 
 # --- 4. equilibrium start: slack muscles and why ------------------------------------------------

@@ -112,10 +112,9 @@ def tendon_actuator(m: mujoco.MjModel, t: int) -> int:
 
 
 def dense_ten_J(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
-    """MuJoCo's dL/dq, (ntendon, nv); stored sparse in MuJoCo >= 3.3."""
-    jac = np.zeros((m.ntendon, m.nv))
-    mujoco.mju_sparse2dense(jac, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
-    return jac
+    """MuJoCo's dL/dq, (ntendon, nv), whichever way this MuJoCo release stores it."""
+    from myotendon.mujoco._compat import tendon_jacobian_dense
+    return tendon_jacobian_dense(m, d)
 
 
 def dof_axes(m: mujoco.MjModel, d: mujoco.MjData, j: int) -> np.ndarray:

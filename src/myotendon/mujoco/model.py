@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon.checks import count, positive
 from myotendon.errors import ParameterError, SimulationFailedWarning, bad
 from myotendon.mtu import forces_array
+from myotendon.mujoco._compat import set_fields, tendon_jacobian_dense
 from myotendon.mujoco.result import SimulationResult
 from myotendon.mujoco.simulator import LOOPS, RunState, Simulator, status_fields
 from myotendon.mujoco.stages import TendonPaths
@@ -254,13 +255,9 @@ def _add_tension_actuator(spec: mujoco.MjSpec, name: str, tendon: str) -> None:
     act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
     act.actdim = 0
     act.actearly = False
-    act.damping = [0.0, 0.0, 0.0]
-    act.armature = 0.0
-    act.delay = 0.0
-    act.nsample = 0
-    act.interp = 0
-    act.velrange = [0.0, 0.0]
-    act.ffrange = [0.0, 0.0]
+    # fields of newer MuJoCo releases (absent ones: no such behaviour to switch off)
+    set_fields(act, {"damping": [0.0, 0.0, 0.0], "armature": 0.0, "delay": 0.0, "nsample": 0,
+                     "interp": 0, "velrange": [0.0, 0.0], "ffrange": [0.0, 0.0]})
 
 
 class MusculoskeletalModel:
@@ -357,8 +354,7 @@ class MusculoskeletalModel:
             mujoco.mj_fwdPosition(m, d)
             lengths[r] = d.ten_length[self.tendon_ids]
             if want_arms:
-                mujoco.mju_sparse2dense(jac, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr,
-                                        m.ten_J_colind)
+                tendon_jacobian_dense(m, d, jac)
                 arms[r] = -jac[self.tendon_ids]
         return lengths, arms, single
 

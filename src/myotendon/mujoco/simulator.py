@@ -42,6 +42,7 @@ from myotendon.errors import ParameterError, bad
 from myotendon.integrate import SPECS
 from myotendon.mtu import equilibrium, formulation_code, tension
 from myotendon.mujoco import loop as _loop
+from myotendon.mujoco._compat import tendon_jacobian
 from myotendon.mujoco.controllers import (
     CompiledController,
     ControlContext,
@@ -629,7 +630,7 @@ def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
     pointers and NumPy views on their memory (valid while both live)."""
     return Engine(
         m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
-        d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
+        d.ten_velocity, *tendon_jacobian(m, d),
         m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
         d.qfrc_bias, d.qfrc_passive)
 
