@@ -6,7 +6,9 @@ built by ``myo_sim.load_spec`` at its own time step and integrator, from its ini
 a constant excitation (``--u``, default 0.2) from t = 0: the legs fall and land on the floor
 within the run, the same for every row.
 
-Rows, each the marginal cost of one step over ``--steps`` steps from the same start:
+Rows, each the cost of one step over ``--steps`` steps from the same start, in CPU time of the
+running thread (``time.thread_time``: the time other processes on a shared machine take is not
+counted, as wall time would count it):
 
 * ``mujoco_muscle``: the model as myo-sim builds it, MuJoCo's own muscles (rigid tendon,
   activation dynamics), ``ctrl = u``, ``mj_step`` called in compiled code (Numba through
@@ -71,12 +73,12 @@ class MujocoRow:
         mujoco.mj_forward(self.m, self.d)
 
     def advance(self, n_steps: int) -> float:
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         _loop.mj_step_n(self.m._address, self.d._address, n_steps)
-        wall = time.perf_counter() - t0
+        cpu = time.thread_time() - t0
         if not np.all(np.isfinite(self.d.qpos)):
             raise RuntimeError("MuJoCo's run diverged")
-        return wall
+        return cpu
 
 
 class OursRow:
@@ -91,15 +93,15 @@ class OursRow:
         self.sim.reset(excitation=self.u)
 
     def advance(self, n_steps: int) -> float:
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         if self.record == "none":
             self.sim.step(n_steps)
         else:
             self.sim.run(n_steps, every=1, moment_arms=(self.record == "default"))
-        wall = time.perf_counter() - t0
+        cpu = time.thread_time() - t0
         if self.sim.status != 0:
             raise RuntimeError(f"our run stopped: {self.sim.message()}")
-        return wall
+        return cpu
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -157,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.rounds} rounds x {args.steps} steps; MuJoCo {mujoco.__version__}, "
           f"load {os.getloadavg()[0]:.1f}")
     ratios = [o / b for o, b in zip(times["ours"], times["mujoco_muscle"])]
+    print("CPU time per step (thread_time), minimum and median over the rounds")
     print(f"{'row':<26} {'us/step min':>12} {'median':>9} {'/ MuJoCo muscle':>16}")
     for k in rows:
         print(f"{k:<26} {best[k] * 1e6:12.1f} {med[k] * 1e6:9.1f} "
