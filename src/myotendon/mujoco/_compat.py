@@ -16,7 +16,7 @@ differences are in one place (docs/interop.md §0).
 >>> act = mujoco.MjSpec().add_actuator()
 >>> set_fields(act, {"gear": [2.0, 0, 0, 0, 0, 0], "no_such_field": 1.0})
 ['no_such_field']
->>> act.gear[0]
+>>> float(act.gear[0])
 2.0
 """
 
