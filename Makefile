@@ -30,12 +30,15 @@ $(MJ3_STAMP): pyproject.toml Makefile
 	$(MJ3_VENV)/bin/python -m pip install --quiet -e '.[test]' myo-sim 'mujoco<4'
 	touch $(MJ3_STAMP)
 
+# test-mujoco3 first, so that the whole suite's summary is the last line printed
 test: $(STAMP) test-mujoco3
 	$(BIN)/python -m pytest
 
 # myo-sim's elbow and legs loaded, converted and run on MuJoCo 3.x (a Numba cache of its own:
 # the package's cache belongs to the main environment)
 test-mujoco3: $(MJ3_STAMP)
+	$(MJ3_VENV)/bin/python -c "import mujoco; from importlib.metadata import version as v; \
+		print('MuJoCo', mujoco.__version__, '+ myo-sim', v('myo-sim'))"
 	NUMBA_CACHE_DIR=$(MJ3_VENV)/numba-cache $(MJ3_VENV)/bin/python -m pytest -q \
 		-p no:cacheprovider -m myo_sim tests/test_interop_mujoco.py
 
