@@ -631,7 +631,7 @@ def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
         m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
         d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
         m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
-        d.qfrc_bias, d.qfrc_passive)
+        d.qfrc_bias, d.qfrc_passive, d.sensordata)
 
 
 def slack_reasons(muscles: Any, l_mtu: NDArray[np.float64], l_ce: NDArray[np.float64],

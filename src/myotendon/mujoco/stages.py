@@ -92,7 +92,8 @@ class Engine(NamedTuple):
 
     ``userdata`` (MuJoCo's ``mjData.userdata``, ``nuserdata`` long) is where applied-force kinds
     with a state keep it (a ground's stick/slide states and solved forces): MuJoCo's integration
-    state includes it, so snapshots carry it, controllers can read it, and it is recorded."""
+    state includes it, so snapshots carry it, controllers can read it, and it is recorded. ``sensordata`` is MuJoCo's sensor output (a
+    ground made of MuJoCo's contact reads its contact sensors there)."""
 
     m_ptr: int
     d_ptr: int
@@ -113,6 +114,7 @@ class Engine(NamedTuple):
     userdata: NDArray[np.float64]
     qfrc_bias: NDArray[np.float64]
     qfrc_passive: NDArray[np.float64]
+    sensordata: NDArray[np.float64]
 
 
 class MuscleModel(NamedTuple):

@@ -14,15 +14,24 @@ import numpy as np
 
 from myotendon.control.gh2010 import GH2010Layout, GH2010Reflex
 from myotendon.errors import ParameterError
+from myotendon.mujoco.contact import mujoco_contact
 from myotendon.mujoco.ground import U_FZ, U_STRIDE, geyer_ground, ground_params, site_pushes
 from myotendon.mujoco.simulator import Simulator
 from myotendon.mujoco.stages import force_list
-from myotendon.walker.model import BODY, G, LEGS, M_BODY, M_LEG, MUSCLES, POINTS, WalkerModel
+from myotendon.walker.model import (
+    BODY,
+    GROUNDS,
+    MUJOCO_CONTACT,
+    G,
+    LEGS,
+    M_BODY,
+    M_LEG,
+    MUSCLES,
+    POINTS,
+    WalkerModel,
+)
 
 __all__ = ["GROUNDS", "OUT_ADR", "Push", "layout", "walker_forces", "walker_simulator"]
-
-GROUNDS = ("geyer",)
-"""Ground models: ``"geyer"`` (Geyer's ground as applied forces, the default)."""
 
 OUT_ADR = U_STRIDE * len(POINTS)
 """First userdata slot of the reflex law's recorded signals (after the ground's)."""
@@ -47,17 +56,26 @@ def layout(model: WalkerModel) -> GH2010Layout:
 
 def walker_forces(model: WalkerModel, dt: float, ground: str = "geyer",
                   pushes: Sequence[Push] = ()) -> Any:
-    """The applied forces of a walk: the pushes, then the ground and the soft limits (solved
-    implicitly together, last)."""
+    """The applied forces of a walk: the pushes, then the ground and the soft limits --
+    ``"geyer"``: Geyer's ground and the limits solved implicitly together, last; ``"mujoco"``:
+    the limits (spring applied, damping as MuJoCo's implicit joint damping), then the readout of
+    MuJoCo's contact forces, last (``docs/walker.md`` §5). ``model`` must have been built for
+    the ground (``WalkerModel(ground=...)``)."""
     if ground not in GROUNDS:
         raise ParameterError(f"ground must be one of {list(GROUNDS)}, got {ground!r}")
+    if model.ground != ground:
+        raise ParameterError(f"the walker model was built for ground {model.ground!r}, not "
+                             f"{ground!r}: use WalkerModel(ground={ground!r})")
     m = model.mj_model
-    params = ground_params(k_z=M_BODY * G / 0.01, k_x=M_BODY * G / 0.1)
-    solve = geyer_ground(m, list(POINTS), params, dt, limits=model.limits())
-    if not pushes:
-        return solve
-    kinds = site_pushes(m, dt, [("HAT_com", t0, dur, (f, 0.0, 0.0)) for f, t0, dur in pushes])
-    return force_list(kinds, solve)
+    if ground == "mujoco":
+        kinds = [model.soft_limits(), mujoco_contact(m, list(POINTS), MUJOCO_CONTACT)]
+    else:
+        params = ground_params(k_z=M_BODY * G / 0.01, k_x=M_BODY * G / 0.1)
+        kinds = [geyer_ground(m, list(POINTS), params, dt, limits=model.limits())]
+    if pushes:
+        kinds.insert(0, site_pushes(m, dt, [("HAT_com", t0, dur, (f, 0.0, 0.0))
+                                            for f, t0, dur in pushes]))
+    return force_list(*kinds)
 
 
 def walker_simulator(gains: Any = "2006", *, dt: float = 0.001, ground: str = "geyer",
@@ -67,7 +85,7 @@ def walker_simulator(gains: Any = "2006", *, dt: float = 0.001, ground: str = "g
     (``docs/walker.md``): reset, muscles in static equilibrium at activation 0.01, the reflex
     law's delay lines filled with the start; ``energy`` the metabolic model metered in the loop
     (a name or kind of :mod:`myotendon.energy`, or ``None`` for none)."""
-    model = model or WalkerModel()
+    model = model or WalkerModel(ground=ground)
     falls, names = model.falls()
     sim = Simulator(model, dt, forces=walker_forces(model, dt, ground, pushes),
                     termination=falls, termination_names=names, loop=loop, energy=energy,

@@ -46,8 +46,12 @@ def _push(text: str) -> tuple[float, float, float]:
 @click.command("walk", epilog=_EXAMPLE)
 @click.option("--gains", default="2006", show_default=True,
               help="Reflex gains: 2006, paper, or a TOML gain file.")
-@click.option("--ground", type=click.Choice(["geyer"]), default="geyer", show_default=True,
-              help="Ground model (Geyer's ground as applied forces).")
+@click.option("--ground", type=click.Choice(["geyer", "mujoco"]), default="geyer",
+              show_default=True,
+              help="Ground model: 'geyer' (Geyer's ground as applied forces) or 'mujoco' "
+                   "(MuJoCo's own contact: 5 mm spheres at heel and ball on a plane, per point "
+                   "Geyer's stiffness M g / 1 cm and damping 6540 N s/m, friction 0.9, "
+                   "elliptic cone; docs/walker.md section 5).")
 @click.option("--duration", type=float, default=10.0, show_default=True,
               help="Simulated time [s] (the walk stops earlier if it falls).")
 @click.option("--dt", type=float, default=0.001, show_default=True,

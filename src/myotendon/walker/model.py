@@ -31,13 +31,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myotendon.errors import ParameterError
-from myotendon.mujoco.stages import LeverPaths, QposBounds
+from myotendon.mujoco.contact import ContactSettings, add_contact_ground, set_contact_solref
+from myotendon.mujoco.stages import LeverPaths, QposBounds, SoftLimits
 from myotendon.params import MuscleSet
 from myotendon.presets import geyer_herr_2010
 
 __all__ = [
-    "ANGLE_MAP", "BODY", "FALLS", "G", "HIP_HEIGHT_MIN", "LEGS", "LEVERS", "LIMITS",
-    "MUSCLES", "POINTS", "StartState", "WalkerModel", "geyer_angles", "q_from_geyer",
+    "ANGLE_MAP", "BODY", "FALLS", "G", "GROUNDS", "HIP_HEIGHT_MIN", "LEGS", "LEVERS", "LIMITS",
+    "MUJOCO_CONTACT", "MUSCLES", "POINTS", "StartState", "WalkerModel", "geyer_angles", "q_from_geyer",
 ]
 
 G = 9.81
@@ -56,6 +57,10 @@ MUSCLES = ("SOL", "TA", "GAS", "VAS", "HAM", "GLU", "HFL")
 
 POINTS = ("heel_l", "ball_l", "heel_r", "ball_r")
 """The contact points (sites), in the ground's order."""
+
+GROUNDS = ("geyer", "mujoco")
+"""Ground models: ``"geyer"`` (Geyer's ground as applied forces, the default) and
+``"mujoco"`` (MuJoCo's own contact with :data:`MUJOCO_CONTACT`, ``docs/walker.md`` §5)."""
 
 
 class JointMap(NamedTuple):
@@ -110,6 +115,19 @@ LIMIT_K = 0.3 * 180.0 / np.pi
 LIMIT_W = _D(1.0)
 """Soft-limit relaxation speed [rad/s] (1 deg/s)."""
 
+K_Z = M_BODY * G / 0.01
+"""Geyer's vertical ground stiffness per contact point [N/m]: body weight over 1 cm."""
+V_Z = 0.03
+"""Geyer's vertical relaxation speed [m/s]."""
+
+MUJOCO_CONTACT = ContactSettings(stiffness=K_Z, damping=K_Z * 0.0025 / V_Z, impedance=0.5,
+                                 friction=0.9, radius=0.005, condim=3, cone="elliptic",
+                                 impratio=1.0)
+"""MuJoCo's contact for ``ground="mujoco"`` (``docs/walker.md`` §5): per point Geyer's
+stiffness ``k_z`` and his damping ``k_z pen / v_z`` at the 2.5 mm sink of the body standing on
+four points (6540 N s/m), a flat impedance 0.5, friction 0.9 (Geyer's sticking limit),
+spheres of 5 mm, condim 3, an elliptic cone."""
+
 FALLS = {"ankle": (_D(30.0), _D(170.0)), "knee": (_D(40.0), _D(185.0)),
          "hip": (_D(10.0), _D(260.0))}
 """A fall: a Geyer angle leaves its range [rad]."""
@@ -137,9 +155,16 @@ class WalkerModel:
 
     XML = "gh2010_walker.xml"
 
-    def __init__(self, xml: str | None = None):
+    def __init__(self, xml: str | None = None, ground: str = "geyer"):
+        if ground not in GROUNDS:
+            raise ParameterError(f"ground must be one of {list(GROUNDS)}, got {ground!r}")
         text = resources.files("myotendon.walker.data").joinpath(xml or self.XML).read_text()
+        self.ground = ground
+        if ground == "mujoco":
+            text = add_contact_ground(text, list(POINTS), MUJOCO_CONTACT)
         self.mj_model = mujoco.MjModel.from_xml_string(text)
+        if ground == "mujoco":
+            set_contact_solref(self.mj_model, list(POINTS), MUJOCO_CONTACT)
         self.source = xml or self.XML
         m = self.mj_model
         base = geyer_herr_2010()
@@ -205,6 +230,15 @@ class WalkerModel:
     def _q_range(self, joint: str, low: float, high: float) -> tuple[float, float]:
         a, b = q_from_geyer(joint, low), q_from_geyer(joint, high)
         return (min(a, b), max(a, b))
+
+    def soft_limits(self) -> SoftLimits:
+        """The soft limits as MuJoCo-integrated forces (for ``ground="mujoco"``): the spring
+        applied, the damping handed to MuJoCo's implicit joint damping."""
+        lim = self.limits()
+        n = len(lim["qpos"])
+        return SoftLimits(lim["qpos"].astype(np.int64), lim["dof"].astype(np.int64),
+                          lim["lower"].astype(np.float64), lim["upper"].astype(np.float64),
+                          lim["k"].astype(np.float64), lim["w"].astype(np.float64), np.zeros(n))
 
     def limits(self) -> dict[str, NDArray]:
         """The soft limits as :func:`myotendon.mujoco.ground.geyer_ground` takes them."""

@@ -46,7 +46,9 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
         Reflex gains: ``"2006"`` (H. Geyer's control script, default), ``"paper"``, a TOML gain
         file or a dict (:func:`myotendon.control.gh2010.load_gains`).
     ground : str
-        ``"geyer"``: Geyer's ground as applied forces (``docs/walker.md`` §4).
+        ``"geyer"``: Geyer's ground as applied forces (the default); ``"mujoco"``: MuJoCo's own
+        contact, spheres at the contact points on a plane, with the settings of
+        :data:`~myotendon.walker.model.MUJOCO_CONTACT` (``docs/walker.md`` §5).
     dt : float
         Step [s] of MuJoCo and the muscles; it must divide the 5, 10 and 20 ms delays.
     speed : float
@@ -81,7 +83,7 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
     every = max(1, round(positive("record_every", record_every) / dt))
     pushes = [_push(p) for p in pushes]
     t0 = time.perf_counter()
-    model = WalkerModel()
+    model = WalkerModel(ground=ground)
     sim = walker_simulator(gains, dt=dt, ground=ground, speed=speed, pushes=pushes, loop=loop,
                            model=model, energy=energy)
     n_steps = n_steps_for(duration, sim.dt)
