@@ -199,3 +199,22 @@ def test_the_walker_walks_on_mujocos_contact_and_both_loops_agree():
         from myotendon.walker.build import walker_simulator
 
         walker_simulator(ground="mujoco", model=WalkerModel())
+
+
+def test_myotendon_walk_takes_ground_mujoco(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from myotendon.cli import main
+
+    runner = CliRunner()
+    help_text = runner.invoke(main, ["walk", "--help"]).output
+    assert "mujoco" in help_text and "MuJoCo's own contact" in help_text
+    out = tmp_path / "walk"
+    result = runner.invoke(main, ["walk", "--ground", "mujoco", "--duration", "0.2",
+                                  "--no-figures", "--energy", "none", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "metrics.json").read_text())["meta"]["ground"] == "mujoco"
+    bad = runner.invoke(main, ["walk", "--ground", "rubber", "--duration", "0.1"])
+    assert bad.exit_code == 2
