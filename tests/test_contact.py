@@ -209,7 +209,7 @@ def test_myotendon_walk_takes_ground_mujoco(tmp_path):
     from myotendon.cli import main
 
     runner = CliRunner()
-    help_text = runner.invoke(main, ["walk", "--help"]).output
+    help_text = " ".join(runner.invoke(main, ["walk", "--help"]).output.split())
     assert "mujoco" in help_text and "MuJoCo's own contact" in help_text
     out = tmp_path / "walk"
     result = runner.invoke(main, ["walk", "--ground", "mujoco", "--duration", "0.2",
