@@ -15,7 +15,7 @@ import click
 
 __all__ = ["SCENARIOS", "optimize", "scenario_path"]
 
-SCENARIOS = ("hold_arm", "walker_2006")
+SCENARIOS = ("hold_arm", "walker_2006", "walker_tuned")
 """Scenarios shipped in ``myotendon/data/scenarios``, usable by name."""
 
 _EPILOG = """
@@ -28,10 +28,10 @@ Examples:
 
 \b
 SCENARIO is a TOML file (see docs/optimize.md) or the name of a shipped scenario
-(hold_arm, walker_2006). Prints one line per generation (best, median, sigma, evaluations per second,
-time left) and writes into DIR: generations.csv, evaluations.csv (each with a JSON file of
-units), best.toml, state.pkl (the checkpoint, replaced after every generation),
-convergence.png, the problem's figures of the best candidate and index.html.
+(hold_arm, walker_2006, walker_tuned). Prints one line per generation (best, median, sigma,
+evaluations per second, time left) and writes into DIR: generations.csv, evaluations.csv
+(each with a JSON file of units), best.toml, state.pkl (the checkpoint, replaced after every
+generation), convergence.png, the problem's figures of the best candidate and index.html.
 
 \b
 --ray local starts a private Ray runtime on this machine; --ray auto joins the cluster

@@ -12,19 +12,27 @@ time_lost             s          ``duration - t_end``: 0 for a walk that lasted,
                                  short otherwise
 speed_error           m/s        ``|speed - target_speed|``, the speed over the steady strides
                                  (the whole run's distance per time when there are too few)
-cost_of_transport     J/(kg m)   gross metabolic energy (``energy_model``, basal included) per
-                                 body mass and distance walked (:data:`COT_NO_WALK` when the
-                                 walker did not get ``MIN_DISTANCE`` forward)
+cost_of_transport     J/(kg m)   the walk's gross cost of transport as metered in the loop
+                                 (``energy_model``, basal included; :func:`cost_of_transport`)
 effort                1          mean over time and muscles of the cubed activation
 lean_sd               deg        standard deviation of the trunk lean over the steady strides
 peak_grf              BW         mean over strides of each stride's peak vertical ground force
+dt_gap                1          with ``convergence_dt`` > 0: the walk again at that step, and
+                                 the larger relative difference of speed and step length
+                                 (:func:`dt_gap`; its fall counts in ``time_lost``); else 0
 ====================  =========  ==============================================================
+
+Settings beyond the walk's own (``gains``, ``ground``, ``dt``, ``speed``, ``duration``,
+``pushes``, ``energy_model``, ``record_every``): ``target_speed`` [m/s]; ``gain_noise`` and
+``noise_seed``, every gain scaled by its own random factor in ``1 +- gain_noise``
+(:func:`perturb_gains`), a noise draw as a sub-scenario; ``convergence_dt`` [s], above.
 
 A fall is a result, not a failure: it costs ``time_lost`` (weight it high). A run that diverges
 fails with the simulation's message. Distance alone is exploited by leaning forward and running
 (a prototype reached 24 degrees at 1.9 m/s), and a fixed horizon is overfitted (a fall just after
-it): the shipped scenario (``walker_2006``) weights a speed target and the cost of transport,
-and scores each candidate by the worse of two horizons and a push (``docs/optimize.md``).
+it): the shipped scenarios weight a speed target and the cost of transport, and score each
+candidate over several horizons, pushes, starts, steps and noise draws (``walker_2006``,
+``walker_tuned``; ``docs/optimize.md``).
 
 The kind registers itself with :mod:`myotendon.optimize` through the package's entry point
 (``myotendon.problems``: ``walker``), so the optimiser never imports the walker.
@@ -52,10 +60,14 @@ from myotendon.errors import ParameterError
 from myotendon.files import atomic_path
 from myotendon.optimize.problems import Outcome, ProblemKind, Term, suggest
 
-__all__ = ["COT_NO_WALK", "MIN_DISTANCE", "WALKER", "WalkerProblem"]
+__all__ = ["COT_NO_WALK", "GAP_NO_GAIT", "MIN_DISTANCE", "WALKER", "WalkerProblem",
+           "cost_of_transport", "dt_gap", "perturb_gains"]
 
 MIN_DISTANCE = 0.5
 """Distance [m] below which a walk has no meaningful cost of transport."""
+
+GAP_NO_GAIT = 1.0
+"""The :func:`dt_gap` of a walk without steady strides at either step (a 100 % difference)."""
 
 COT_NO_WALK = 100.0
 """Cost of transport [J/(kg m)] given to a walk that did not get :data:`MIN_DISTANCE` forward
@@ -68,11 +80,13 @@ TERMS = (
     Term("effort", "1", "mean cubed activation over time and muscles"),
     Term("lean_sd", "deg", "standard deviation of the trunk lean over the steady strides"),
     Term("peak_grf", "BW", "mean per-stride peak vertical ground force"),
+    Term("dt_gap", "1", "relative speed/step-length difference to the walk at convergence_dt"),
 )
 
 SETTINGS: dict[str, Any] = {
     "gains": "2006", "ground": "geyer", "dt": 0.001, "speed": 1.3, "duration": 10.0,
     "target_speed": 1.3, "pushes": [], "energy_model": "wang2012", "record_every": 0.005,
+    "gain_noise": 0.0, "noise_seed": 1, "convergence_dt": 0.0,
 }
 
 
@@ -102,6 +116,9 @@ class WalkerProblem:
         self.record_every = _number("settings.record_every", s["record_every"], 0.0)
         self.pushes = [tuple(_number(f"settings.pushes[{i}]", v) for v in p)
                        for i, p in enumerate(_push_list(s["pushes"]))]
+        self.gain_noise = _number("settings.gain_noise", s["gain_noise"], 0.0)
+        self.noise_seed = int(_number("settings.noise_seed", s["noise_seed"], 0.0))
+        self.convergence_dt = _number("settings.convergence_dt", s["convergence_dt"], 0.0)
         from myotendon.energy import model
 
         self.energy_model = model(s["energy_model"])
@@ -121,14 +138,18 @@ class WalkerProblem:
                                  f"{suggest(unknown[0], self._names)}")
         return {**self.base_gains, **{k: float(v) for k, v in params.items() if k != "speed"}}
 
-    def walk(self, params: Mapping[str, float]):
-        """The walk of a candidate (a :class:`~myotendon.walker.gait.WalkResult`)."""
+    def walk(self, params: Mapping[str, float], dt: float | None = None):
+        """The walk of a candidate (a :class:`~myotendon.walker.gait.WalkResult`), at the
+        settings' step or at ``dt``."""
         from myotendon.walker.run import walk
 
         gains = self.gains(params)
-        return walk(self.duration, gains={"gains": gains}, ground=self.ground, dt=self.dt,
+        if self.gain_noise > 0:
+            gains = perturb_gains(gains, self.gain_noise, self.noise_seed)
+        return walk(self.duration, gains={"gains": gains}, ground=self.ground,
+                    dt=self.dt if dt is None else dt,
                     speed=float(params.get("speed", self.speed)), pushes=self.pushes,
-                    record_every=self.record_every)
+                    record_every=self.record_every, energy=self.energy_model, figures=False)
 
     def evaluate(self, params: Mapping[str, float]) -> Outcome:
         res = self.walk(params)
@@ -140,33 +161,68 @@ class WalkerProblem:
         terms = {
             "time_lost": max(0.0, self.duration - float(res.t_end)),
             "speed_error": abs(float(speed) - self.target_speed),
-            "cost_of_transport": self.cost_of_transport(res),
+            "cost_of_transport": cost_of_transport(res),
             "effort": float(np.mean(res.muscles["a"] ** 3)),
             "lean_sd": float(m["trunk_lean_sd"]) if np.isfinite(m["trunk_lean_sd"])
             else float(np.degrees(np.std(res.lean))),
             "peak_grf": float(m["peak_vertical_grf"]) if np.isfinite(m["peak_vertical_grf"])
             else float(res.grf[:, :, 1].max() / _body_weight()),
+            "dt_gap": 0.0,
         }
-        return Outcome(terms, info={"t_end": float(res.t_end), "distance": distance,
-                                    "speed": float(speed)})
+        info = {"t_end": float(res.t_end), "distance": distance, "speed": float(speed)}
+        if self.convergence_dt > 0:
+            fine = self.walk(params, dt=self.convergence_dt)
+            if fine.status < 0:
+                return Outcome({}, failure=f"at dt = {self.convergence_dt:g} s: {fine.message}")
+            terms["dt_gap"] = dt_gap(res, fine)
+            terms["time_lost"] += max(0.0, self.duration - float(fine.t_end))
+        return Outcome(terms, info=info)
 
-    def cost_of_transport(self, res) -> float:
-        """Gross cost of transport [J/(kg m)] of a walk, from its recorded muscle states."""
-        from myotendon import energy
-        from myotendon.walker.model import M_BODY, WalkerModel
 
-        distance = float(res.metrics["distance"])
-        if distance < MIN_DISTANCE:
-            return COT_NO_WALK
-        muscles = WalkerModel().muscles
-        rate = energy.state_rates(self.energy_model, muscles,
-                                  energy.MetabolicParams.for_muscles(muscles),
-                                  u=res.muscles["u"], a=res.muscles["a"],
-                                  l_mtu=res.muscles["l_mtu"], l_ce=res.muscles["l_ce"],
-                                  v_ce=res.muscles["v_ce"])["total"]
-        joules = float(np.sum(energy.integrate_rates(res.t, rate)))
-        joules += energy.basal_rate(self.energy_model, M_BODY) * float(res.t[-1] - res.t[0])
-        return energy.cost_of_transport(joules, body_mass=M_BODY, distance=distance)
+def cost_of_transport(res) -> float:
+    """The cost of transport [J/(kg m)] an objective reads: the walk's gross cost over its
+    steady strides as metered in the loop (``res.metric("cost_of_transport")``), over the
+    whole walk where it has too few strides, :data:`COT_NO_WALK` where it did not get
+    :data:`MIN_DISTANCE` forward."""
+    if res.metric("distance") < MIN_DISTANCE:
+        return COT_NO_WALK
+    for name in ("cost_of_transport", "cost_of_transport_run"):
+        value = res.metric(name)
+        if np.isfinite(value):
+            return value
+    return COT_NO_WALK
+
+
+def dt_gap(coarse, fine) -> float:
+    """How far a walk is from converged in the step: the larger relative difference of walking
+    speed and step length between a walk and the same walk at a finer step, both over their
+    steady strides; :data:`GAP_NO_GAIT` where either has too few strides.
+
+    ``|x_coarse - x_fine| / |x_fine|`` for ``x`` in (speed, step length) [1]."""
+    gaps = []
+    for name in ("speed", "step_length"):
+        a, b = coarse.metric(name), fine.metric(name)
+        if not (np.isfinite(a) and np.isfinite(b)) or b == 0:
+            return GAP_NO_GAIT
+        gaps.append(abs(a - b) / abs(b))
+    return float(max(gaps))
+
+
+def perturb_gains(gains: Mapping[str, float], amplitude: float, seed: int) -> dict[str, float]:
+    """Every gain multiplied by its own factor ``1 + e``, ``e`` drawn uniformly from
+    ``[-amplitude, amplitude]`` by NumPy's generator seeded with ``seed`` (one draw per gain,
+    in the order of :data:`~myotendon.control.gh2010.GAIN_NAMES`): the noise draws of the
+    robustness check (``docs/walker.md`` §13).
+
+    >>> g = perturb_gains({n: 1.0 for n in GAIN_NAMES}, 0.05, seed=3)
+    >>> all(0.95 <= v <= 1.05 for v in g.values()), g == perturb_gains(g, 0.0, seed=3)
+    (True, True)
+    """
+    amplitude = _number("gain noise amplitude", amplitude, 0.0)
+    if amplitude >= 1.0:
+        raise ParameterError(f"gain noise amplitude must be < 1, got {amplitude!r}")
+    e = np.random.default_rng(int(seed)).uniform(-amplitude, amplitude, len(GAIN_NAMES))
+    return {name: float(gains[name]) * (1.0 + float(e[i])) for i, name in enumerate(GAIN_NAMES)}
 
 
 def _body_weight() -> float:
