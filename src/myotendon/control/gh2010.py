@@ -89,8 +89,10 @@ in degrees in files and converted to radians in the array)."""
  _K_D, _S0_BAL, _THETA_REF, _DS, _G_HFL, _LOFF_HFL, _K_LEAN, _G_HAMHFL, _LOFF_HAM, _G_HAM,
  _G_GLU) = range(len(GAIN_NAMES))
 
-GAIN_SETS = {"2006": "gh2010_2006.toml", "paper": "gh2010_paper.toml"}
-"""The shipped gain sets: H. Geyer's 2006 control script and the paper's values."""
+GAIN_SETS = {"2006": "gh2010_2006.toml", "paper": "gh2010_paper.toml",
+             "tuned": "gh2010_tuned.toml"}
+"""The shipped gain sets: H. Geyer's 2006 control script, the paper's values, and the set the
+shipped scenario ``walker_tuned`` found from the 2006 one with CMA-ES (``docs/walker.md`` §13)."""
 
 SIGNED = {"theta_ref_deg"}
 """Gains that may be negative (every other one must be >= 0)."""
@@ -110,8 +112,8 @@ flag, the double-support flag, the delayed leg load [m_HAT g] and the held take-
 
 
 def load_gains(source: str | os.PathLike[str] | dict[str, Any] = "2006") -> dict[str, float]:
-    """A gain set by name (``"2006"``, ``"paper"``), from a TOML file, or from a parsed
-    document; every gain is checked by name.
+    """A gain set by name (``"2006"``, ``"paper"``, ``"tuned"``), from a TOML file, or from a
+    parsed document; every gain is checked by name.
 
     A file has a ``[gains]`` table and, optionally, ``base = "2006"`` (or ``"paper"``) to start
     from a shipped set and change only some gains; without a base every gain must be given.

@@ -20,8 +20,8 @@ Examples:
   myotendon walk --gains my_gains.toml --push 200,5,0.1 --out runs/push
 
 \b
-GAINS is a shipped set (2006: H. Geyer's control script; paper: the published values) or a
-TOML gain file: a [gains] table, optionally with  base = "2006"  to change only some gains.
+GAINS is a shipped set (2006: H. Geyer's control script; paper: the published values; tuned:
+found from 2006 by 'myotendon optimize walker_tuned', docs/walker.md §13) or a TOML gain file: a [gains] table, optionally with  base = "2006"  to change only some gains.
 A fall ends the walk (exit status 0, the condition is reported); writes into DIR:
 walk.csv (+ walk.json, units and settings), walk.sto, metrics.json, gait_grf.png,
 gait_angles.png, gait_activations.png, gait_metabolic.png and walk.gif. The gross metabolic
@@ -45,7 +45,7 @@ def _push(text: str) -> tuple[float, float, float]:
 
 @click.command("walk", epilog=_EXAMPLE)
 @click.option("--gains", default="2006", show_default=True,
-              help="Reflex gains: 2006, paper, or a TOML gain file.")
+              help="Reflex gains: 2006, paper, tuned, or a TOML gain file.")
 @click.option("--ground", type=click.Choice(["geyer"]), default="geyer", show_default=True,
               help="Ground model (Geyer's ground as applied forces).")
 @click.option("--duration", type=float, default=10.0, show_default=True,

@@ -252,6 +252,14 @@ def _export(problem: WalkerProblem, params: Mapping[str, float], directory: Path
     return [path]
 
 
+def _figures(problem: WalkerProblem, params: Mapping[str, float], directory: Path) -> list[Path]:
+    """The gait figures (``docs/walker.md`` §9) of the best candidate's walk in the first
+    sub-scenario, for the run's report."""
+    from myotendon.walker.figures import save_gait_figures
+
+    return save_gait_figures(problem.walk(params), directory, animation=False)
+
+
 WALKER = ProblemKind(
     name="walker",
     description="The GH2010 reflex walker: reflex gains and start speed, scored by its walk.",
@@ -259,5 +267,6 @@ WALKER = ProblemKind(
     build=lambda settings, base: WalkerProblem(settings, base),
     doc=__doc__ or "",
     export=_export,
+    figures=_figures,
 )
 """The problem kind (registered through the ``myotendon.problems`` entry point)."""

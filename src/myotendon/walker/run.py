@@ -43,8 +43,8 @@ def walk(duration: float = 10.0, *, gains: Any = "2006", ground: str = "geyer",
     duration : float
         Simulated time [s].
     gains : str, path or dict
-        Reflex gains: ``"2006"`` (H. Geyer's control script, default), ``"paper"``, a TOML gain
-        file or a dict (:func:`myotendon.control.gh2010.load_gains`).
+        Reflex gains: ``"2006"`` (H. Geyer's control script, default), ``"paper"``, ``"tuned"``
+        (``docs/walker.md`` §13), a TOML gain file or a dict (:func:`myotendon.control.gh2010.load_gains`).
     ground : str
         ``"geyer"``: Geyer's ground as applied forces (``docs/walker.md`` §4).
     dt : float
