@@ -148,7 +148,10 @@ def test_demo(tmp_path):
     for png in pngs:
         assert f"src='{png}'" in html
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert all(c["ok"] for c in summary["checks"]) and len(summary["checks"]) == 8
+    assert all(c["ok"] for c in summary["checks"]) and len(summary["checks"]) == 9
+    # a short CMA-ES run of hold_arm, as 'myotendon optimize' writes one
+    assert (tmp_path / "optimize" / "best.toml").exists()
+    assert "src='optimize/convergence.png'" in html
     assert summary["experiments"]["isotonic"]["shortening_max_error_pct"] <= 1.0
     assert "isotonic lengthening" in r.stdout
     # the reflex walker: 10 s of the 2006 gains, its gait figures, metrics and cost of transport

@@ -22,11 +22,18 @@ WALKER_FILES = ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.p
 """What the demo's walk writes into --out/walker (``myotendon.viz.report.WALKER_FILES``)."""
 
 
-def files(arm: bool, walker: bool = True) -> list[str]:
+OPTIMIZE_FILES = ("generations.csv", "generations.json", "evaluations.csv", "evaluations.json",
+                  "best.toml", "state.pkl", "convergence.png", "best_run.png", "index.html")
+"""What the demo's optimisation writes into --out/optimize
+(``myotendon.viz.report.OPTIMIZE_FILES``)."""
+
+
+def files(arm: bool, walker: bool = True, optimize: bool = True) -> list[str]:
     """What the demo writes into --out (globs)."""
     names = ["index.html", "summary.json", *presets_cmd.FILES, *curves_cmd.files(["VAS", "SOL"])]
     names += [g for e in experiment_cmd.NAMES for g in experiment_cmd.files(e)]
     names += [f"arm/{g}" for g in run_cmd.FILES] if arm else []
+    names += [f"optimize/{g}" for g in OPTIMIZE_FILES] if optimize else []
     return names + ([f"walker/{g}" for g in WALKER_FILES] if walker else [])
 
 
@@ -34,14 +41,17 @@ def files(arm: bool, walker: bool = True) -> list[str]:
 @out_options
 @click.option("--no-arm", is_flag=True, help="Skip the MuJoCo arm model.")
 @click.option("--no-walker", is_flag=True, help="Skip the reflex walker.")
-def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool) -> None:
+@click.option("--no-optimize", is_flag=True, help="Skip the short optimisation.")
+def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool, no_optimize: bool) -> None:
     """The main job: every figure, written to --out with an index.html that explains each.
 
     Runs the presets table, the element curves, all five experiments for the seven preset
     muscles, the MuJoCo planar arm (written into --out/arm as 'myotendon run' writes a run)
-    and 10 s of the Geyer & Herr 2010 reflex walker (into --out/walker as 'myotendon walk'
-    writes a walk: gait figures, metrics, cost of transport); writes CSV, PNG and JSON files,
-    summary.json and index.html (open it in a browser).
+    10 s of the Geyer & Herr 2010 reflex walker (into --out/walker as 'myotendon walk'
+    writes a walk: gait figures, metrics, cost of transport) and a short CMA-ES optimisation
+    of the hold_arm scenario (into --out/optimize as 'myotendon optimize' writes a run, about
+    a minute); writes CSV, PNG and JSON files, summary.json and index.html (open it in a
+    browser).
 
     \b
     Example:
@@ -49,10 +59,11 @@ def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool) -> None:
     """
     from myotendon.viz.report import build_demo
 
-    check_out(out, files(not no_arm, not no_walker), overwrite)
+    check_out(out, files(not no_arm, not no_walker, not no_optimize), overwrite)
     t0 = time.perf_counter()
     with writing(out):
-        report = build_demo(out, arm=not no_arm, progress=True, walker=not no_walker)
+        report = build_demo(out, arm=not no_arm, progress=True, walker=not no_walker,
+                            optimize=not no_optimize)
     print_table(["check", "measured", "required", "ok"], report["checks"])
     click.echo(f"{report['n_figures']} figures, {report['n_files']} files in {out} "
                f"({time.perf_counter() - t0:.1f} s); open {out / 'index.html'}")

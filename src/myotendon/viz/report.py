@@ -317,14 +317,25 @@ WALKER_FILES = ("walk.csv", "walk.json", "walk.sto", "metrics.json", "gait_grf.p
 """What the demo's walk writes into ``out/walker``."""
 
 
+OPTIMIZE_GENERATIONS = 20
+"""Generations of the demo's optimisation (the shipped ``hold_arm`` scenario)."""
+
+OPTIMIZE_FILES = ("generations.csv", "generations.json", "evaluations.csv", "evaluations.json",
+                  "best.toml", "state.pkl", "convergence.png", "best_run.png", "index.html")
+"""What the demo's optimisation writes into ``out/optimize``."""
+
+
 def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: MuscleSet | None = None,
                curve_muscles: Sequence[str] = ("VAS", "SOL"),
                experiments: Sequence[str] | None = None, walker: bool = True,
-               walker_seconds: float = WALKER_SECONDS) -> dict[str, Any]:
+               walker_seconds: float = WALKER_SECONDS, optimize: bool = False,
+               optimize_generations: int = OPTIMIZE_GENERATIONS) -> dict[str, Any]:
     """Run the demo into ``out``: presets, curves, the experiments (default: all of
     :data:`~myotendon.experiments.EXPERIMENTS`) for ``muscles`` (default: the presets), the
-    arm model if :mod:`myotendon.mujoco` is present and ``arm``, and with ``walker`` a walk of
-    the GH2010 reflex walker (``walker_seconds``, the 2006 gains) into ``out/walker``.
+    arm model if :mod:`myotendon.mujoco` is present and ``arm``, with ``walker`` a walk of
+    the GH2010 reflex walker (``walker_seconds``, the 2006 gains) into ``out/walker``, and with
+    ``optimize`` a short CMA-ES run of the shipped ``hold_arm`` scenario
+    (``optimize_generations``, one worker per core) into ``out/optimize``.
 
     Returns ``{"checks": rows of (check, measured, required, ok), "n_figures", "n_files",
     "failures": [messages], "seconds"}``; writes ``summary.json`` and ``index.html``.
@@ -338,7 +349,8 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     arm_demo, arm_note = (_find_arm() if arm else (None, "skipped (--no-arm)"))
     chosen = list(EXPERIMENTS) if experiments is None else [e for e in EXPERIMENTS if e in experiments]
     walk_fn, walk_note = (_find_walker() if walker else (None, "skipped (--no-walker)"))
-    tasks = 2 + len(chosen) + (1 if arm_demo is not None else 0) + (1 if walk_fn is not None else 0)
+    tasks = (2 + len(chosen) + (1 if arm_demo is not None else 0) + (1 if walk_fn is not None else 0)
+             + (1 if optimize else 0))
     bar = tqdm(total=tasks, desc="demo", unit="task", leave=False, disable=not progress, mininterval=0.2)
     sections: list[_Section] = []
     files: list[Path] = []
@@ -430,12 +442,25 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
             log.exception("walker demo failed")
             failures.append(f"walker demo failed: {type(e).__name__}: {e}")
             sections.append(_Section("The reflex walker", f"The walker failed: {e}"))
-        step("walker", t0)
+        step("walker", t0, "optimize" if optimize else "")
     elif walk_note:
         sections.append(_Section("The reflex walker", f"Not included: {walk_note}."))
+
+    optimize_checks: list[list[Any]] = []
+    if optimize:
+        t0 = time.perf_counter()
+        try:
+            sec, written, optimize_checks = _optimize_section(out, optimize_generations)
+            sections.append(sec)
+            files += written
+        except Exception as e:  # the demo still writes its report; the command then fails
+            log.exception("optimisation demo failed")
+            failures.append(f"optimisation demo failed: {type(e).__name__}: {e}")
+            sections.append(_Section("Optimisation", f"The optimisation failed: {e}"))
+        step("optimize", t0)
     bar.close()
 
-    checks = _checks(results) + walker_checks
+    checks = _checks(results) + walker_checks + optimize_checks
     failures += [f"check failed: {row[0]} = {row[1]} (required {row[2]})" for row in checks if not row[3]]
     seconds = round(time.perf_counter() - t_start, 2)
     summary = _with_units({
@@ -513,6 +538,35 @@ def _walker_section(walk_fn, out: Path, seconds: float):
                "real_time_factor": res.meta["real_time_factor"]}
     return (_Section("The reflex walker", head, figs),
             [folder / n for n in WALKER_FILES], checks, summary)
+
+
+def _optimize_section(out: Path, generations: int):
+    """The optimisation's section: ``myotendon optimize hold_arm`` for a few generations."""
+    from myotendon.optimize import api, read_history
+    from myotendon.optimize.cli import scenario_path
+
+    folder = out / "optimize"
+    t0 = time.perf_counter()
+    run = api.optimize(scenario_path("hold_arm"), folder, generations=generations,
+                       progress=False)
+    seconds = time.perf_counter() - t0
+    hist = read_history(folder)
+    first = float(hist.generations["f_best"][0])
+    head = (f"CMA-ES (the `cma` package) tunes the planar arm's length-feedback reflex to hold a "
+            f"pose: the shipped scenario `hold_arm`, {run.generations} generations, "
+            f"{run.evaluations} simulations on a pool of worker processes in {seconds:.0f} s "
+            f"(`myotendon optimize hold_arm --out DIR`; docs/optimize.md). The best objective "
+            f"went from {first:.4g} (first generation) to {run.f_best:.4g}; stopped: {run.stop}. "
+            f"The run's own report is [optimize/index.html](optimize/index.html); the walker's "
+            f"gains are tuned the same way (`myotendon optimize walker_tuned`, docs/walker.md).")
+    figs = [("optimize/convergence.png", "Every candidate's objective per generation with the "
+             "best, median and best so far; the step size sigma; the best-so-far parameters "
+             "within their bounds.", ["optimize/generations.csv", "optimize/evaluations.csv",
+                                      "optimize/best.toml"])]
+    checks = [["optimisation: best objective below the first generation's best",
+               f"{run.f_best:.4g} vs {first:.4g}", "lower", run.f_best < first]]
+    written = [folder / n for n in OPTIMIZE_FILES if (folder / n).exists()]
+    return _Section("Optimisation", head, figs), written, checks
 
 
 def _find_arm():
