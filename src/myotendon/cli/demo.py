@@ -17,14 +17,15 @@ from myotendon.cli.policy import Failure, command
 __all__ = ["demo"]
 
 
-def files(arm: bool, walker: bool = True) -> list[str]:
+def files(arm: bool, walker: bool = True, optimize: bool = True) -> list[str]:
     """What the demo writes into --out (globs)."""
     from myotendon.viz.arm_demo import ARM_VIDEOS
-    from myotendon.viz.report import WALKER_FILES, WALKER_VIDEOS
+    from myotendon.viz.report import OPTIMIZE_FILES, WALKER_FILES, WALKER_VIDEOS
 
     names = ["index.html", "summary.json", *presets_cmd.FILES, *curves_cmd.files(["VAS", "SOL"])]
     names += [g for e in experiment_cmd.NAMES for g in experiment_cmd.files(e)]
     names += [f"arm/{g}" for g in (*run_cmd.FILES, *ARM_VIDEOS)] if arm else []
+    names += [f"optimize/{g}" for g in OPTIMIZE_FILES] if optimize else []
     return names + ([f"walker/{g}" for g in (*WALKER_FILES, *WALKER_VIDEOS)] if walker else [])
 
 
@@ -32,14 +33,17 @@ def files(arm: bool, walker: bool = True) -> list[str]:
 @out_options
 @click.option("--no-arm", is_flag=True, help="Skip the MuJoCo arm model.")
 @click.option("--no-walker", is_flag=True, help="Skip the reflex walker.")
-def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool) -> None:
+@click.option("--no-optimize", is_flag=True, help="Skip the short optimisation.")
+def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool, no_optimize: bool) -> None:
     """The main job: every figure, written to --out with an index.html that explains each.
 
     Runs the presets table, the element curves, all five experiments for the seven preset
     muscles, the MuJoCo planar arm (written into --out/arm as 'myotendon run' writes a run)
-    and 10 s of the Geyer & Herr 2010 reflex walker (into --out/walker as 'myotendon walk'
-    writes a walk: gait figures, metrics, cost of transport); writes CSV, PNG and JSON files,
-    summary.json and index.html (open it in a browser).
+    10 s of the Geyer & Herr 2010 reflex walker (into --out/walker as 'myotendon walk'
+    writes a walk: gait figures, metrics, cost of transport) and a short CMA-ES optimisation
+    of the hold_arm scenario (into --out/optimize as 'myotendon optimize' writes a run, about
+    a minute); writes CSV, PNG and JSON files, summary.json and index.html (open it in a
+    browser).
 
     \b
     Example:
@@ -47,10 +51,11 @@ def demo(out: Path, overwrite: bool, no_arm: bool, no_walker: bool) -> None:
     """
     from myotendon.viz.report import build_demo
 
-    check_out(out, files(not no_arm, not no_walker), overwrite)
+    check_out(out, files(not no_arm, not no_walker, not no_optimize), overwrite)
     t0 = time.perf_counter()
     with writing(out):
-        report = build_demo(out, arm=not no_arm, progress=True, walker=not no_walker)
+        report = build_demo(out, arm=not no_arm, progress=True, walker=not no_walker,
+                            optimize=not no_optimize)
     print_table(["check", "measured", "required", "ok"], report["checks"])
     click.echo(f"{report['n_figures']} figures, {report['n_files']} files in {out} "
                f"({time.perf_counter() - t0:.1f} s); open {out / 'index.html'}")
