@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -63,6 +64,44 @@ def test_capi_binds_the_library_the_mujoco_package_loaded():
         maps = Path("/proc/self/maps").read_text().splitlines()
         libs = {line.split()[-1] for line in maps if "libmujoco" in line}
         assert libs == {str(_capi.LIBRARY)}, libs
+
+
+def test_runs_unset_mujocos_profiling_timer_and_put_it_back_with_the_same_numbers(monkeypatch):
+    # the mujoco package sets mjcb_time when imported; a run unsets it and leaves it as it was
+    from myotendon.mujoco import simulator
+
+    before = _capi._MJCB_TIME.value
+    with _capi.timer_off():
+        assert _capi._MJCB_TIME.value is None
+        with _capi.timer_off():
+            assert _capi._MJCB_TIME.value is None
+        assert _capi._MJCB_TIME.value is None
+    assert _capi._MJCB_TIME.value == before
+    calls = []
+
+    def clock():
+        calls.append(1)
+        return 0.0
+
+    model = mm.load_builtin("planar_arm")
+    plain, timed = model.simulator(), model.simulator()
+    mujoco.set_mjcb_time(clock)
+    try:
+        plain.reset(0.3)
+        calls.clear()
+        plain.step(200)
+        assert not calls and _capi._MJCB_TIME.value is not None
+        timed.reset(0.3)
+        with monkeypatch.context() as mp:  # the same run with the timer left on
+            mp.setattr(simulator, "timer_off", contextlib.nullcontext)
+            timed.step(200)
+        assert calls
+    finally:
+        mujoco.set_mjcb_time(None)
+        _capi._MJCB_TIME.value = before
+    assert np.array_equal(plain.d.qpos, timed.d.qpos) and np.array_equal(plain.d.qvel, timed.d.qvel)
+    for a, b in zip(plain.state[:7], timed.state[:7]):
+        assert np.array_equal(a, b)
 
 
 # --- loading and tables --------------------------------------------------------------------

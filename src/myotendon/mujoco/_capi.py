@@ -19,6 +19,16 @@ package already holds (one copy of the library in the process; checked in the te
 The pointers are passed as ``uintp`` integers: on the platforms MuJoCo supports, a pointer
 argument and a pointer-sized integer are passed identically by the C calling convention.
 
+MuJoCo's profiling timer
+------------------------
+MuJoCo times the stages of every step (``mjData.timer``) only when the global callback
+``mjcb_time`` is set; the C library leaves it unset, and the ``mujoco`` Python package sets it
+when imported (two clock reads per timed stage, a few dozen per step). Those reads cost time
+on every step (``benchmarks/walker.py`` measures how much), and the coupled loop never reads
+``mjData.timer``, so :func:`timer_off` unsets the callback while a
+loop runs and puts it back afterwards. Timing is the callback's only effect: the simulation's
+numbers are the same with and without it (the tests check it).
+
 >>> import mujoco
 >>> from myotendon.mujoco import _capi
 >>> _capi.LIBRARY.name.startswith("libmujoco")
@@ -29,13 +39,18 @@ True
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_step", "mj_step1", "mj_step2"]
+__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_step", "mj_step1", "mj_step2",
+           "timer_off"]
 
 
 def _library() -> Path:
@@ -74,3 +89,34 @@ mj_solveM = types.ExternalFunction(
 """``void mj_solveM(const mjModel* m, mjData* d, mjtNum* x, const mjtNum* y, int n)``: ``x = M^-1
 y`` for ``n`` right-hand sides (rows of ``nv``), by the tree-sparse ``L'DL`` factor of the inertia
 that ``mj_step1`` computed (``x`` may be ``y``)."""
+
+
+_MJCB_TIME = ctypes.c_void_p.in_dll(ctypes.CDLL(str(LIBRARY)), "mjcb_time")
+_timer_lock = threading.Lock()
+_timer_users = 0
+_timer_saved: int | None = None
+
+
+@contextlib.contextmanager
+def timer_off() -> Iterator[None]:
+    """MuJoCo's profiling timer callback ``mjcb_time`` unset while the block runs, then put
+    back (module docstring). Nested and concurrent uses are counted: the callback returns when
+    the last one ends. MuJoCo's ``mjData.timer`` does not advance meanwhile, in any thread.
+
+    >>> with timer_off():
+    ...     _MJCB_TIME.value is None
+    True
+    """
+    global _timer_users, _timer_saved
+    with _timer_lock:
+        if _timer_users == 0:
+            _timer_saved = _MJCB_TIME.value
+            _MJCB_TIME.value = None
+        _timer_users += 1
+    try:
+        yield
+    finally:
+        with _timer_lock:
+            _timer_users -= 1
+            if _timer_users == 0:
+                _MJCB_TIME.value = _timer_saved

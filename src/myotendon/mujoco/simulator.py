@@ -42,6 +42,7 @@ from myotendon.errors import ParameterError, bad
 from myotendon.integrate import SPECS
 from myotendon.mtu import equilibrium, formulation_code, tension
 from myotendon.mujoco import loop as _loop
+from myotendon.mujoco._capi import timer_off
 from myotendon.mujoco.controllers import (
     CompiledController,
     ControlContext,
@@ -535,10 +536,11 @@ class Simulator:
     def _run(self, ctrl: Any, rec: Recorder, n: int, final: bool) -> None:
         args = (self.engine, self.paths, self.muscle_model, self.state, ctrl, self.forces,
                 self.termination, rec, self.counters, n, self.dt, final)
-        if self.loop == "compiled":
-            _loop.run_steps(*args)
-        else:
-            _loop.run_steps_python(self.m, self.d, *args)
+        with timer_off():  # nothing reads MuJoCo's stage timers; their clock reads cost (_capi)
+            if self.loop == "compiled":
+                _loop.run_steps(*args)
+            else:
+                _loop.run_steps_python(self.m, self.d, *args)
 
     # --- status -------------------------------------------------------------------------------
 
