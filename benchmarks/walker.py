@@ -7,12 +7,16 @@ one run: where the time goes, what metering energy costs, and the gait at dt and
 Prints, interleaved round by round and taking the best of ``--repeat`` rounds (the machine is
 shared):
 
-- the baseline: a bare ``mj_step`` of the walker's body (no muscles, no contact), and the same
-  as MuJoCo's two half steps;
+- the baseline: a bare ``mj_step`` of the walker's body (no muscles, no contact), with MuJoCo's
+  profiling timer callback unset (``mjcb_time``: the C library's default and how the coupled
+  loop runs, :func:`myotendon.mujoco._capi.timer_off`) and set (how the ``mujoco`` Python
+  package leaves it, so how ``mujoco.mj_step`` runs from Python); ratios are to the first;
 - the walker's whole compiled step over ``--steps`` steps of real walking (from one state of a
   walk each round), without and with the energy meter (Wang 2012): the cost of metering; and
   with the ground's solve of an earlier commit (``--before``, default the dense ``nv x nv``
-  solve of ``b7b93dd``), loaded from git beside this one: before and after in one run;
+  solve of ``b7b93dd``), loaded from git beside this one: before and after in one run; and with
+  MuJoCo's timer left on, as the loop ran before it unset it; and the same loop compiled with
+  Numba's reference counting (as it was before ``run_steps`` dropped it), in this process;
 - where the time goes: the same steps with a timestamp (``clock_gettime``) between the stages,
   each stage's share at the real states of the walk, the timer's own cost subtracted;
 - the gait (speed, step length) at 1, 0.5 and 0.25 ms (``--gait-seconds``; the reflex
@@ -22,6 +26,7 @@ shared):
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import ctypes.util
 import importlib.util
@@ -38,14 +43,15 @@ os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="walker_bench_numba_")
 
 import llvmlite.binding as llvm
 import mujoco
+import numba
 import numpy as np
 from numba import types
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from myotendon._jit import kernel  # noqa: E402
+from myotendon._jit import FASTMATH, kernel  # noqa: E402
 from myotendon.integrate import step_muscles  # noqa: E402
-from myotendon.mujoco._capi import mj_step1, mj_step2  # noqa: E402
+from myotendon.mujoco._capi import mj_step1, mj_step2, timer_off  # noqa: E402
 from myotendon.mujoco.loop import engine_failure, mj_step_n, run_steps  # noqa: E402
 from myotendon.mujoco.stages import (  # noqa: E402
     C_CLAMPED,
@@ -134,6 +140,11 @@ def _profiled_steps(engine, paths, muscles, state, ctrl, forces, term, counters,
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# run_steps as it was compiled before (with reference counting); not cached: its cache entry
+# would be taken for run_steps' own
+_counted_steps = numba.njit(cache=False, nogil=True, fastmath=set(FASTMATH),
+                            error_model="numpy")(run_steps.py_func)
+
 
 def _ground_module(rev: str):
     """``myotendon/mujoco/ground.py`` as it was at ``rev``, imported under another name (its
@@ -187,8 +198,9 @@ class Bench:
 
     def __init__(self, n: int, before: str):
         self.n = n
-        self.sims = {"plain": _walking(None), "metered": _walking("wang2012"),
-                     "before": _walking(None, ground=_ground_module(before))}
+        self.sims = {"plain": _walking(None), "metered": _walking("wang2012")}
+        if before != "none":
+            self.sims["before"] = _walking(None, ground=_ground_module(before))
         self.snaps = {k: s.snapshot() for k, s in self.sims.items()}
         self.bare_m = mujoco.MjModel.from_xml_string(_xml())
         self.bare_d = mujoco.MjData(self.bare_m)
@@ -202,20 +214,23 @@ class Bench:
         self.bare_d.qpos[:] = self.qpos
         self.bare_d.qvel[:] = self.qvel
 
-    def bare(self) -> float:
+    def bare(self, timer: bool = False) -> float:
         self._bare_reset()
-        t = time.perf_counter()
-        mj_step_n(self.bare_m._address, self.bare_d._address, self.n)
-        return (time.perf_counter() - t) / self.n
+        with contextlib.nullcontext() if timer else timer_off():
+            t = time.perf_counter()
+            mj_step_n(self.bare_m._address, self.bare_d._address, self.n)
+            return (time.perf_counter() - t) / self.n
 
-    def walker(self, which: str) -> float:
+    def walker(self, which: str, timer: bool = False, counted: bool = False) -> float:
         sim = self.sims[which]
         sim.restore(self.snaps[which])
-        t = time.perf_counter()
-        run_steps(sim.engine, sim.paths, sim.muscle_model, sim.state, sim._source.kind,
-                  sim.forces, sim.termination, sim._no_record, sim.counters, self.n, sim.dt,
-                  False)
-        dt = time.perf_counter() - t
+        loop = _counted_steps if counted else run_steps
+        with contextlib.nullcontext() if timer else timer_off():
+            t = time.perf_counter()
+            loop(sim.engine, sim.paths, sim.muscle_model, sim.state, sim._source.kind,
+                      sim.forces, sim.termination, sim._no_record, sim.counters, self.n, sim.dt,
+                      False)
+            dt = time.perf_counter() - t
         assert sim.status == 0, sim.message()
         return dt / self.n
 
@@ -223,9 +238,10 @@ class Bench:
         sim = self.sims[which]
         sim.restore(self.snaps[which])
         self.acc[:] = 0
-        stop = _profiled_steps(sim.engine, sim.paths, sim.muscle_model, sim.state,
-                               sim._source.kind, sim.forces, sim.termination, sim.counters,
-                               self.n, sim.dt, self.ts, self.acc)
+        with timer_off():
+            stop = _profiled_steps(sim.engine, sim.paths, sim.muscle_model, sim.state,
+                                   sim._source.kind, sim.forces, sim.termination,
+                                   sim.counters, self.n, sim.dt, self.ts, self.acc)
         assert stop < 0, f"the profiled walk stopped at step {stop}"
         return self.acc / self.n * 1e-9
 
@@ -236,20 +252,28 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--gait-seconds", type=float, default=30.0)
     ap.add_argument("--no-gait", action="store_true", help="skip the gait at several dt")
-    ap.add_argument("--before", default="b7b93dd", help="commit whose ground solve to compare")
+    ap.add_argument("--before", default="b7b93dd",
+                    help="commit whose ground solve to compare ('none': skip it)")
     args = ap.parse_args()
     b = Bench(args.steps, args.before)
+    kinds = [w for w in ("plain", "metered", "before") if w in b.sims]
     # compile and warm up everything first
-    for w in ("plain", "metered", "before"):
+    for w in kinds:
         b.walker(w)
-    b.bare(), b.profiled(), b.profiled("before"), b.profiled("metered"), _timer_cost(b.ts, 100)
-    best = {k: np.inf for k in ("bare", "plain", "metered", "before")}
-    stages = {w: np.full(len(STAGES), np.inf) for w in ("plain", "before", "metered")}
+        b.profiled(w)
+    b.bare(), b.walker("plain", counted=True), _timer_cost(b.ts, 100)
+    best = {k: np.inf for k in ("bare", "bare_timer", "plain", "metered", "before", "timer",
+                                "counted", "as_before")}
+    stages = {w: np.full(len(STAGES), np.inf) for w in kinds}
     timer = np.inf
     for _ in range(args.repeat):
         best["bare"] = min(best["bare"], b.bare())
-        for w in ("plain", "metered", "before"):
+        best["bare_timer"] = min(best["bare_timer"], b.bare(timer=True))
+        for w in kinds:
             best[w] = min(best[w], b.walker(w))
+        best["timer"] = min(best["timer"], b.walker("plain", timer=True))
+        best["counted"] = min(best["counted"], b.walker("plain", counted=True))
+        best["as_before"] = min(best["as_before"], b.walker("plain", timer=True, counted=True))
         for w in stages:
             stages[w] = np.minimum(stages[w], b.profiled(w))
         timer = min(timer, _timer_cost(b.ts, 20000)[1] * 1e-9)
@@ -262,7 +286,12 @@ def main() -> None:
         print(f"{name:56s} {t * 1e6:8.3f} {t / t_bare:9.2f}")
 
     row("bare mj_step (same body, no muscles, no contact)", t_bare)
-    row(f"walker, whole step, ground solve of {args.before} (before)", best["before"])
+    row("bare mj_step, MuJoCo's profiling timer on (mujoco's default)", best["bare_timer"])
+    row("walker, whole step, as before (both of the next two)", best["as_before"])
+    row("walker, whole step, MuJoCo's profiling timer left on", best["timer"])
+    row("walker, whole step, loop with reference counting (before)", best["counted"])
+    if "before" in b.sims:
+        row(f"walker, whole step, ground solve of {args.before} (before)", best["before"])
     row("walker, whole step (compiled loop, no energy meter)", best["plain"])
     row("walker, whole step, Wang 2012 metered in the loop", best["metered"])
     print(f"\nmetering energy costs {100 * (best['metered'] / best['plain'] - 1):+.1f} % of the "
@@ -271,6 +300,7 @@ def main() -> None:
           f"one costs {timer * 1e9:.0f} ns, subtracted):")
     print(f"{'':44s} {'before':>8s} {'after':>8s} {'x mj_step':>9s} {'metered':>8s}  (us/step)")
     net = {w: np.maximum(v - timer, 0.0) for w, v in stages.items()}
+    net.setdefault("before", np.full(len(STAGES), np.nan))
     for j, name in enumerate(STAGES):
         print(f"{'  ' + name:44s} {net['before'][j] * 1e6:8.3f} {net['plain'][j] * 1e6:8.3f} "
               f"{net['plain'][j] / t_bare:9.2f} {net['metered'][j] * 1e6:8.3f}")
@@ -279,7 +309,8 @@ def main() -> None:
           f"{net['metered'].sum() * 1e6:8.3f}")
     print(f"\nwalker: {best['plain'] / 1e-3:.4f} s wall per simulated second, "
           f"{1e-3 / best['plain']:.0f}x real time; {best['plain'] / t_bare:.2f}x a bare "
-          f"mj_step (target <= 1.5x)")
+          f"mj_step with the timer off as in the loop (target <= 1.5x), "
+          f"{best['plain'] / best['bare_timer']:.2f}x one with mujoco's default timer")
     if args.no_gait:
         return
     print(f"\ngait over {args.gait_seconds:g} s (2006 gains, Geyer's ground), metrics over the "

@@ -163,7 +163,7 @@ def _muscle_step(engine, paths, muscles, state, forces, counters, k, dt):
     return True
 
 
-@kernel
+@kernel(_nrt=False)
 def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, n_steps, dt,
               final):
     """Run ``n_steps`` steps of the coupled loop from step ``counters[C_STEP]`` (the stages of
@@ -174,6 +174,10 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
     step. With ``final`` the state after the last step is made current (``mj_step1``), checked,
     and recorded whatever its step (its excitation: the one a continued run would hold next).
     """
+    # Compiled without Numba's reference counting (_nrt=False): every array the structures hold
+    # belongs to the caller for the whole call and no stage allocates one (Numba refuses to
+    # compile a stage that does), so the counts would only be atomic increments and decrements
+    # of each array a structure carries, every time it is handed to an inlined stage.
     # The stages are called here, in the loop's own body, rather than through _begin_step and
     # _muscle_step (which the Python reference runs): each level of inlined function that the
     # structures pass through costs reference-count traffic on every array they hold, per step

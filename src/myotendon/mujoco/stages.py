@@ -23,6 +23,9 @@ kind's parameters and its state arrays. A new kind is a ``NamedTuple`` class plu
 registered in the seam's table (:data:`PATHS_SENSE`, :data:`PATHS_APPLY`, :data:`PATHS_RECORD`,
 :data:`CONTROLLERS`, :data:`FORCES`, :data:`TERMINATIONS`); the loop is not edited, and it
 compiles only the kinds it runs (:func:`myotendon._jit.select`).
+A kind's function works in the arrays its ``NamedTuple`` holds and must not allocate new ones
+(the time loop is compiled without Numba's reference counting, and Numba refuses to compile an
+allocation there): scratch space belongs in the kind, made when it is built.
 
 Kinds defined here: paths :class:`TendonPaths` (MuJoCo tendons, forces through tendon
 actuators) and :class:`LeverPaths` (Geyer & Herr 2010's joint-angle lever functions, forces as
