@@ -43,6 +43,7 @@ from myotendon.integrate import SPECS
 from myotendon.mtu import equilibrium, formulation_code, tension
 from myotendon.mujoco import loop as _loop
 from myotendon.mujoco._capi import timer_off
+from myotendon.mujoco._compat import tendon_jacobian
 from myotendon.mujoco.controllers import (
     CompiledController,
     ControlContext,
@@ -631,9 +632,9 @@ def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
     pointers and NumPy views on their memory (valid while both live)."""
     return Engine(
         m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
-        d.ten_velocity, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind,
+        d.ten_velocity, *tendon_jacobian(m, d),
         m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
-        d.qfrc_bias, d.qfrc_passive)
+        d.qfrc_bias, d.qfrc_passive, d.sensordata)
 
 
 def slack_reasons(muscles: Any, l_mtu: NDArray[np.float64], l_ce: NDArray[np.float64],
