@@ -8,7 +8,7 @@ check         what must hold
 long          walks :data:`LONG_WALK` s on Geyer's ground at the default step, at
               :data:`SPEED_RANGE` over its steady strides
 variants      walks :data:`VARIANT_WALK` s in each of :data:`VARIANTS` (steps halved and
-              coarsened, initial speeds -+0.2 m/s)
+              coarsened, initial speeds -+0.2 m/s, MuJoCo's own contact as the ground)
 noise         survives :data:`NOISE_DURATION` s in at least :data:`NOISE_PASS` of
               :data:`NOISE_DRAWS` draws of +-:data:`NOISE_AMPLITUDE` noise on every gain
               (:func:`~myotendon.walker.optimize.perturb_gains`, seeds from
@@ -20,7 +20,7 @@ converged     walking speed and step length within :data:`CONVERGED` (relative) 
 ============  =============================================================================
 
 >>> sorted(VARIANTS)
-['dt_0.5ms', 'dt_2.5ms', 'start_1.1', 'start_1.5']
+['dt_0.5ms', 'dt_2.5ms', 'ground_mujoco', 'start_1.1', 'start_1.5']
 """
 
 from __future__ import annotations
@@ -47,9 +47,11 @@ VARIANT_WALK = 60.0
 VARIANTS: dict[str, dict[str, Any]] = {
     "dt_0.5ms": {"dt": 0.0005}, "dt_2.5ms": {"dt": 0.0025},
     "start_1.1": {"speed": 1.1}, "start_1.5": {"speed": 1.5},
+    "ground_mujoco": {"ground": "mujoco"},
 }
-"""The variants of the default walk (dt 1 ms, start at 1.3 m/s). The step is halved and
-coarsened to 2.5 ms: 2 ms does not divide the 5 ms delay."""
+"""The variants of the default walk (dt 1 ms, start at 1.3 m/s, Geyer's ground). The step is
+halved and coarsened to 2.5 ms: 2 ms does not divide the 5 ms delay. ``ground_mujoco`` walks on
+MuJoCo's own contact (``docs/walker.md`` §5)."""
 NOISE_DRAWS, NOISE_PASS, NOISE_AMPLITUDE, NOISE_DURATION, NOISE_SEED0 = 20, 0.9, 0.05, 30.0, 101
 """Noise check: draws, fraction that must survive, amplitude, duration [s], first seed."""
 PUSH_FORCE, PUSH_DURATION, PUSH_AT, PUSH_WALK = 200.0, 0.1, 10.0, 30.0
