@@ -30,9 +30,11 @@ $(MJ3_STAMP): pyproject.toml Makefile
 	$(MJ3_VENV)/bin/python -m pip install --quiet -e '.[test]' myo-sim 'mujoco<4'
 	touch $(MJ3_STAMP)
 
-# test-mujoco3 first, so that the whole suite's summary is the last line printed
+# test-mujoco3 first, so that the whole suite's summary is the last line printed; the suite
+# runs in TEST_JOBS processes (pytest-xdist), a test file to a process (module fixtures shared)
+TEST_JOBS ?= 2
 test: $(STAMP) test-mujoco3
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadfile
 
 # myo-sim's elbow and legs loaded, converted and run on MuJoCo 3.x (a Numba cache of its own:
 # the package's cache belongs to the main environment)
