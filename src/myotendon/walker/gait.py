@@ -114,7 +114,7 @@ class WalkResult:
 
         >>> from myotendon.walker import walk
         >>> res = walk(duration=0.1, figures=False)
-        >>> res.metric("time"), np.isnan(res.metric("speed"))
+        >>> res.metric("time"), bool(np.isnan(res.metric("speed")))
         (0.1, True)
         """
         if name not in METRIC_UNITS:
