@@ -23,7 +23,6 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from myotendon._jit import kernel
 from myotendon.checks import positive
 from myotendon.energy.params import MetabolicParams, check_matches
 from myotendon.energy.rates import (
@@ -68,34 +67,14 @@ def _energy_meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
     last = acc.metered[0]
     if last == k:
         return
-    if last >= 0:
-        h = 0.5 * (k - last) * kind.dt
-        for i in range(a.shape[0]):
-            _meter_muscle(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, i, h, True)
-    else:
-        for i in range(a.shape[0]):
-            _meter_muscle(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, i, 0.0, False)
+    for i in range(a.shape[0]):
+        r = state_rate_terms(kind.model, kind.mp, p, form, i, u[i], a[i], l_mtu[i], l_ce[i],
+                             v_ce[i])
+        for j in range(N_ROWS):
+            if last >= 0:
+                acc.energy[j, i] += 0.5 * (k - last) * kind.dt * (acc.rate[j, i] + r[j])
+            acc.rate[j, i] = r[j]
     acc.metered[0] = k
-
-
-@kernel(inline="always")
-def _meter_muscle(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, i, h, add):
-    """Muscle ``i``'s rates at this step, and (``add``) the trapezoid of step ``h`` [s] over
-    half the sum since the last one. The rows are written out, not looped over: a loop over
-    the rows of the tuple would index it at run time and keep the loop over muscles scalar."""
-    r0, r1, r2, r3, r4 = state_rate_terms(kind.model, kind.mp, p, form, i, u[i], a[i], l_mtu[i],
-                                          l_ce[i], v_ce[i])
-    if add:
-        acc.energy[0, i] += h * (acc.rate[0, i] + r0)
-        acc.energy[1, i] += h * (acc.rate[1, i] + r1)
-        acc.energy[2, i] += h * (acc.rate[2, i] + r2)
-        acc.energy[3, i] += h * (acc.rate[3, i] + r3)
-        acc.energy[4, i] += h * (acc.rate[4, i] + r4)
-    acc.rate[0, i] = r0
-    acc.rate[1, i] = r1
-    acc.rate[2, i] = r2
-    acc.rate[3, i] = r3
-    acc.rate[4, i] = r4
 
 
 def meter_result(kind: EnergyMeter, acc: MeterState, names: tuple[str, ...],

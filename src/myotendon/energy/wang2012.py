@@ -29,61 +29,12 @@ from myotendon._jit import kernel
 
 HALF_PI = math.pi / 2.0
 
-_SIN = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(11))
-"""Taylor coefficients of ``sin(x) / x`` in ``x^2``: ``(-1)^k / (2k + 1)!``."""
-_VERSIN = tuple((-1.0) ** k / math.factorial(2 * k + 2) for k in range(11))
-"""Taylor coefficients of ``(1 - cos(x)) / x^2`` in ``x^2``: ``(-1)^k / (2k + 2)!``."""
-
 
 class Wang2012(NamedTuple):
     """Options of the Wang 2012 model as SCONE runs it (it has none but the basal rate).
     Build it with :func:`myotendon.energy.wang2012` (checked)."""
 
     basal_coefficient: float = 1.51
-
-
-@kernel(inline="always")
-def sin_versin_half_pi(u):
-    """``(sin(pi u / 2), 1 - cos(pi u / 2))`` for ``u`` in [0, 1], from their Taylor series in
-    ``x = pi u / 2`` (``x^21`` and ``x^22`` the last terms: truncation below 2e-18 on [0, pi/2],
-    so within a few ulp of the C library's ``sin`` and of ``1 - cos``; ``u = 0`` gives 0, 0).
-
-    Plain arithmetic rather than calls into the C library, so a loop over muscles that meters
-    energy vectorizes (:mod:`myotendon._math` says why a call keeps it scalar). The versine is
-    summed directly, which is exact where ``1 - cos`` cancels (small ``u``).
-
-    >>> s, c = sin_versin_half_pi(1.0 / 3.0)
-    >>> abs(s - 0.5) < 1e-16, abs(c - (1.0 - math.cos(math.pi / 6.0))) < 1e-16
-    (True, True)
-    """
-    x = HALF_PI * u
-    z = x * x
-    # Horner in z = x^2, from the highest term down
-    s = _SIN[10]
-    s = _SIN[9] + z * s
-    s = _SIN[8] + z * s
-    s = _SIN[7] + z * s
-    s = _SIN[6] + z * s
-    s = _SIN[5] + z * s
-    s = _SIN[4] + z * s
-    s = _SIN[3] + z * s
-    s = _SIN[2] + z * s
-    s = _SIN[1] + z * s
-    s = _SIN[0] + z * s
-    c = _VERSIN[10]
-    c = _VERSIN[9] + z * c
-    c = _VERSIN[8] + z * c
-    c = _VERSIN[7] + z * c
-    c = _VERSIN[6] + z * c
-    c = _VERSIN[5] + z * c
-    c = _VERSIN[4] + z * c
-    c = _VERSIN[3] + z * c
-    c = _VERSIN[2] + z * c
-    c = _VERSIN[1] + z * c
-    c = _VERSIN[0] + z * c
-    s *= x
-    c *= z
-    return s, c
 
 
 @kernel(inline="always")
@@ -104,10 +55,8 @@ def wang2012_rates(mass, lam, act_slow, act_fast, maint_slow, maint_fast, u, a, 
     """Rates [W] ``(A, M, S, W, total)`` of one muscle (the module docstring gives each):
     ``mass`` [kg], ``lam`` the slow-twitch fraction, the heat constants [W/kg]; ``u``, ``a``,
     ``l_norm`` [l_opt], ``v_ce`` [m/s], ``f_active`` and ``f_tendon`` [N]."""
-    sin_u, versin_u = sin_versin_half_pi(u)
-    sin_a, versin_a = sin_versin_half_pi(a)
-    fa = act_slow * lam * sin_u + act_fast * (1.0 - lam) * versin_u
-    fm = maint_slow * lam * sin_a + maint_fast * (1.0 - lam) * versin_a
+    fa = act_slow * lam * math.sin(HALF_PI * u) + act_fast * (1.0 - lam) * (1.0 - math.cos(HALF_PI * u))
+    fm = maint_slow * lam * math.sin(HALF_PI * a) + maint_fast * (1.0 - lam) * (1.0 - math.cos(HALF_PI * a))
     heat_a = mass * fa
     heat_m = mass * length_dependence(l_norm) * fm
     heat_s = max(0.0, 0.25 * f_tendon * -v_ce)
