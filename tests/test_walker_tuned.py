@@ -64,8 +64,6 @@ def test_it_survives_a_200_N_push_on_the_trunk(checks, force):
     assert c.passed, c.detail
 
 
-@pytest.mark.xfail(strict=True, reason="not met yet: the tuned gait's speed differs by 1.9 % "
-                   "between dt = 1 and 0.5 ms, the goal is 1 % (docs/walker.md §13)")
 def test_its_gait_is_converged_in_dt(checks):
     c = checks["converged"]
     assert c.passed, c.detail
