@@ -14,7 +14,7 @@ Run as a script (in its own process, so OpenSim's libraries never meet MuJoCo's 
 
     python benchmarks/opensim_scene.py --n 10 --integrator euler --duration 1 --dt 0.001
 
-prints one JSON object: wall time [s], simulated time [s], and with ``--sample DT`` the slider
+prints one JSON object: wall and CPU time (of the integrating thread) [s], simulated time [s], and with ``--sample DT`` the slider
 coordinates of copy 0 at the sample times. Integrators: ``euler`` (explicit Euler, fixed step
 ``--dt``), ``default`` (OpenSim's default, Runge-Kutta-Merson with accuracy 1e-5, adaptive),
 ``reference`` (Runge-Kutta-Merson at accuracy 1e-10), or any of :data:`INTEGRATORS` with
@@ -96,8 +96,8 @@ def build(n: int, excitation: str = "constant", duration: float = 1.0):
 
 
 def _integrate_once(osim, model, integrator, duration, dt, sample, accuracy):
-    """One run from the equilibrated start: (wall time of the integration [s], times, slider
-    positions of copy 0, initial tendon force [N])."""
+    """One run from the equilibrated start: (wall and CPU time of the integration [s], times,
+    slider positions of copy 0, initial tendon force [N])."""
     state = model.initSystem()
     model.equilibrateMuscles(state)
     coord = model.getCoordinateSet().get("lift0")
@@ -125,6 +125,7 @@ def _integrate_once(osim, model, integrator, duration, dt, sample, accuracy):
     times = [0.0]
     q = [coord.getValue(state)]
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     if sample:
         k = 1
         while k * sample <= duration * (1 + 1e-12):
@@ -136,8 +137,9 @@ def _integrate_once(osim, model, integrator, duration, dt, sample, accuracy):
         s = manager.integrate(duration)
         times.append(duration)
         q.append(coord.getValue(s))
+    cpu = time.thread_time() - c0
     wall = time.perf_counter() - t0
-    return wall, times, q, f0
+    return wall, cpu, times, q, f0
 
 
 def run(n: int, integrator: str, duration: float, dt: float, sample: float | None,
@@ -148,20 +150,23 @@ def run(n: int, integrator: str, duration: float, dt: float, sample: float | Non
     osim.Logger.setLevelString("error")  # equilibrateMuscles logs to stdout otherwise
     osim.Logger.removeFileSink()  # and to ./opensim.log
     model = build(n, excitation, duration)
-    walls = []
+    walls, cpus = [], []
     while True:
-        wall, times, q, f0 = _integrate_once(osim, model, integrator, duration, dt, sample,
-                                             accuracy)
+        wall, cpu, times, q, f0 = _integrate_once(osim, model, integrator, duration, dt,
+                                                  sample, accuracy)
         walls.append(wall)
+        cpus.append(cpu)
         if len(walls) >= repeats or sum(walls) > max_wall:
             break
     wall = min(walls)
+    cpu = min(cpus)
     # (the Python binding does not expose the step count; with the states trajectory recorded,
     # explicit Euler was checked to take exactly one 1 ms step per ms of simulated time)
     return {"n": n, "integrator": integrator, "dt": dt if integrator == "euler" else None,
             "duration": duration, "wall_s": wall, "wall_per_sim_s": wall / duration,
+            "cpu_s": cpu, "cpu_per_sim_s": cpu / duration,
             "initial_tendon_force_N": f0, "t": times, "q": q, "excitation": excitation,
-            "accuracy": accuracy, "repeats_wall_s": walls,
+            "accuracy": accuracy, "repeats_wall_s": walls, "repeats_cpu_s": cpus,
             "opensim": osim.GetVersionAndDate()}
 
 

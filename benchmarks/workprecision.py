@@ -1,4 +1,4 @@
-"""Work-precision of coupled runs: error against wall time per simulated second, ours and OpenSim's.
+"""Work-precision of coupled runs: error against CPU time per simulated second, ours and OpenSim's.
 
 Scenes (benchmarks/coupled.py's hanging mass, n = 1, 10, 100 copies side by side, no slider
 range): ``constant`` -- excitation 0.3 held from t = 0; ``square`` -- a 2 Hz square wave, 0.8 on
@@ -13,20 +13,24 @@ most 10 ms and both meet the square wave's switches exactly.
 Methods: ours ``ars443`` (the error-controlled third-order method, rtol 1e-2 ... 1e-10, atol =
 rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
 muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
-and RungeKutta3 at accuracy 1e-2 ... 1e-9. Wall time: the whole call per
-simulated second (ours: simulate() including its set-up; OpenSim: Manager.integrate), the
-fastest of --repeats runs (while their total stays under 5 s, OpenSim's 10 s). An integrator's
-sweep stops once its error is below a tenth of the smallest level. The machine is shared
-and its load swings; the fastest run is the least disturbed one, on both sides.
+and RungeKutta3 at accuracy 1e-2 ... 1e-9. Time: the whole call per simulated second (ours:
+simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the calling thread
+(time.thread_time; both engines integrate on that one thread), the fastest of --repeats runs
+(while their wall total stays under 5 s, OpenSim's 10 s); wall time is recorded too
+(--clock wall compares it). The machine is shared and its load swings: wall time there runs
+2-5x the CPU time, unevenly between the two engines' processes, so CPU time is the default.
+An integrator's sweep stops once its error is below a tenth of the smallest level.
 
-Cost ratio at an error level: the cheapest OpenSim integrator's wall time over ours
+Cost ratio at an error level: the cheapest OpenSim integrator's time over ours
 (``ars443``), each read off its front by log-log interpolation between measured points
 (a level outside a front's measured range is reported as not reached).
 
-    python benchmarks/workprecision.py [--repeats 3] [--quick]
+    python benchmarks/workprecision.py [--repeats 3] [--quick] [--clock cpu|wall]
 
 prints the ratios, writes benchmarks/out/workprecision.json and docs/images/workprecision.png.
-OpenSim's runs are cached in benchmarks/out/workprecision_opensim.json (--fresh reruns them).
+OpenSim's runs are cached in benchmarks/out/workprecision_opensim.json (--fresh reruns them;
+--opensim-only fills the cache and stops, since OpenSim's runs are the slow part: about
+20 min of CPU time at n = 100).
 
 ``--end-only``: no stops on the way for either engine (one call to 1 s; OpenSim's
 Manager.integrate(1.0), ours t_eval=[1.0]), the error at t = 1 s only; OpenSim then pays no
@@ -91,7 +95,7 @@ def timed_excitation(scene: str, n: int, dt: float | None = None):
 
 
 def front_cost(points: list[tuple[float, float]], level: float) -> float:
-    """Wall time at error ``level`` on a front of (error, wall) points: the cheapest measured
+    """Time at error ``level`` on a front of (error, time) points: the cheapest measured
     point reaching an error at or below the level, refined by log-log interpolation with the
     next looser point; NaN where no point reaches it."""
     pts = sorted((e, w) for e, w in points if np.isfinite(e) and e > 0)
@@ -117,30 +121,34 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
     out = {"ars443": [], "implicit": []}
     rtols = OURS_RTOL[::2] if quick else OURS_RTOL
     for rtol in rtols:
-        walls, err, cnt = [], float("nan"), {}
+        walls, cpus, err, cnt = [], [], float("nan"), {}
         while len(walls) < repeats and sum(walls) < 5.0:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             res = model.simulate(DURATION, exc, method="ars443", rtol=rtol, atol=rtol / 100,
                                  t_eval=grid)
+            cpus.append(time.thread_time() - c0)
             walls.append(time.perf_counter() - t0)
             err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
                         else np.max(np.abs(res.qpos[:, 0] - ref_q)))
             cnt = res.counters
         out["ars443"].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
-            np.min(walls)) / DURATION, "counters": cnt})
+            np.min(walls)) / DURATION, "cpu_per_sim_s": float(np.min(cpus)) / DURATION,
+            "counters": cnt})
     for dt in (FIXED_DT[::2] if quick else FIXED_DT):
         every = round((DURATION if end_only else SAMPLE) / dt)
         table = timed_excitation(scene, n, dt)
-        walls = []
+        walls, cpus = [], []
         while len(walls) < repeats and sum(walls) < 5.0:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             res = model.simulate(DURATION, table, dt=dt, every=every, moment_arms=False)
+            cpus.append(time.thread_time() - c0)
             walls.append(time.perf_counter() - t0)
         on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
         err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
                     else np.max(np.abs(res.qpos[on_grid, 0] - ref_q)))
         out["implicit"].append({"dt": dt, "err_m": err,
-                                "wall_per_sim_s": float(np.min(walls)) / DURATION})
+                                "wall_per_sim_s": float(np.min(walls)) / DURATION,
+                                "cpu_per_sim_s": float(np.min(cpus)) / DURATION})
     return out
 
 
@@ -171,16 +179,18 @@ def opensim_runs(scene: str, n: int, cache: dict, fresh: bool, quick: bool,
             err = float(abs(r["q"][-1] - q_ref[-1]) if end_only
                         else np.max(np.abs(np.array(r["q"]) - q_ref)))
             out[method].append({"accuracy": acc, "err_m": err, "wall_per_sim_s": r["wall_s"]
-                                / DURATION})
+                                / DURATION, "cpu_per_sim_s": r["cpu_s"] / DURATION})
             print(f"  OpenSim {scene} n={n} {method} acc {acc:g}: err {err:.2e} m, "
-                  f"{r['wall_s'] / DURATION * 1e3:.1f} ms/s", flush=True)
+                  f"{r['wall_s'] / DURATION * 1e3:.1f} ms/s wall, "
+                  f"{r['cpu_s'] / DURATION * 1e3:.1f} ms/s CPU", flush=True)
             if r["wall_s"] > 60 or err < LEVELS[-1] / 10:  # tighter ones cost more, tell less
                 break
     cache[key] = out
     return out
 
 
-def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool) -> None:
+def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool,
+           clock: str = "cpu") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -201,7 +211,8 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool) ->
             for name, runs in [*row["ours"].items(), *row.get("opensim", {}).items()]:
                 if not isinstance(runs, list):
                     continue
-                pts = [(p["wall_per_sim_s"] * 1e3, p["err_m"]) for p in runs if "err_m" in p]
+                pts = [(p[f"{clock}_per_sim_s"] * 1e3, p["err_m"]) for p in runs
+                       if "err_m" in p and f"{clock}_per_sim_s" in p]
                 if not pts:
                     continue
                 color, fmt, label = styles[name]
@@ -212,7 +223,8 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool) ->
                 ax.axhline(lv, color="0.85", lw=0.6, zorder=0)
             ax.set_title(f"{scene} excitation, n = {n}")
             if r == 1:
-                ax.set_xlabel("wall time per simulated second [ms]")
+                ax.set_xlabel(f"{'CPU' if clock == 'cpu' else 'wall'} time per simulated "
+                              f"second [ms]")
             if c == 0:
                 ax.set_ylabel("|slider error at 1 s| [m]" if end_only
                               else "max |slider error| over 1 s [m]")
@@ -236,6 +248,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", default="1,10,100")
     parser.add_argument("--end-only", action="store_true",
                         help="no stops on the way: one call to 1 s each, error at t = 1 s only")
+    parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                        help="time compared: CPU time of the integrating thread (default; "
+                             "robust to the machine's load) or wall time")
+    parser.add_argument("--opensim-only", action="store_true",
+                        help="only fill OpenSim's cache (its runs are the slow part)")
     args = parser.parse_args(argv)
     if args.quick:
         args.repeats = 1
@@ -248,6 +265,14 @@ def main(argv: list[str] | None = None) -> int:
                             else "workprecision_opensim.json")
     cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
     grid = np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE
+    if args.opensim_only:
+        for scene in SCENES:
+            for n in sizes:
+                opensim_runs(scene, n, cache, args.fresh, args.quick, args.repeats,
+                             args.end_only)
+                cache_path.write_text(json.dumps(cache, indent=1) + "\n")
+        print(f"wrote {cache_path}")
+        return 0
     results: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         for scene in SCENES:
@@ -272,36 +297,39 @@ def main(argv: list[str] | None = None) -> int:
                                  args.end_only)
                 for p in ours["ars443"]:
                     print(f"  ours {scene} n={n} ars443 rtol {p['rtol']:g}: err "
-                          f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s, "
-                          f"{p['counters']}", flush=True)
+                          f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s wall, "
+                          f"{p['cpu_per_sim_s'] * 1e3:.2f} ms/s CPU, {p['counters']}",
+                          flush=True)
                 osr = opensim_runs(scene, n, cache, args.fresh, args.quick, args.repeats,
                                    args.end_only)
                 cache_path.write_text(json.dumps(cache, indent=1) + "\n")
                 results[scene][str(n)] = {"ours": ours, "opensim": osr}
     ratios: dict = {}
-    print("\ncost ratio = wall time of OpenSim's cheapest integrator / ours (ars443) at each "
-          "error level (target >= 10); '-' = a front does not reach the level")
+    print(f"\ncost ratio = {args.clock} time of OpenSim's cheapest integrator / ours (ars443) "
+          "at each error level (target >= 10); '-' = a front does not reach the level")
     print(f"{'scene':>9} {'n':>4} " + " ".join(f"{lv:>9.0e}" for lv in LEVELS))
     for scene in SCENES:
         for n in sizes:
             row = results[scene][str(n)]
-            ours_pts = [(p["err_m"], p["wall_per_sim_s"]) for p in row["ours"]["ars443"]]
+            key = f"{args.clock}_per_sim_s"
+            ours_pts = [(p["err_m"], p[key]) for p in row["ours"]["ars443"]]
             os_runs = row["opensim"] if "error" not in row["opensim"] else {}
             cells = []
             for lv in LEVELS:
                 w_ours = front_cost(ours_pts, lv)
-                w_os = min((front_cost([(p["err_m"], p["wall_per_sim_s"]) for p in runs
-                                        if "err_m" in p], lv) for runs in os_runs.values()),
+                w_os = min((front_cost([(p["err_m"], p[key]) for p in runs
+                                        if "err_m" in p and key in p], lv)
+                            for runs in os_runs.values()),
                            key=lambda w: w if np.isfinite(w) else np.inf, default=np.nan)
                 ratio = w_os / w_ours if np.isfinite(w_os) and np.isfinite(w_ours) else np.nan
                 ratios.setdefault(scene, {}).setdefault(str(n), {})[f"{lv:.0e}"] = {
-                    "ratio": ratio, "ours_ms_per_s": w_ours * 1e3,
+                    "ratio": ratio, "clock": args.clock, "ours_ms_per_s": w_ours * 1e3,
                     "opensim_best_ms_per_s": w_os * 1e3}
                 cells.append(f"{ratio:9.1f}" if np.isfinite(ratio) else f"{'-':>9}")
             print(f"{scene:>9} {n:>4} " + " ".join(cells))
     tag = "_end" if args.end_only else ""
     img = HERE.parent / "docs" / "images" / f"workprecision{tag}.png"
-    figure(results, img, sizes, args.end_only)
+    figure(results, img, sizes, args.end_only, args.clock)
     doc = {"scenes": SCENES, "sizes": sizes, "levels": LEVELS, "results": results,
            "ratios": ratios, "versions": {"myotendon": myotendon.__version__,
                                           "mujoco": mujoco.__version__,

@@ -114,3 +114,36 @@ def test_bad_arguments_are_named(mass):
         mass.simulate(0.1, 0.3, method="ars443", atol=[1e-8, 1e-8])
     with pytest.raises(ParameterError, match="forces"):
         mass.simulate(0.1, 0.3, method="ars443", forces=NoForces())
+
+
+def test_newton_iterations_are_counted_and_few(mass):
+    # the square wave's transients: each fibre stage's Newton solve starts from the last stage's
+    # rate, so it converges in a few iterations (one balance evaluation each)
+    res = mass.simulate(0.5, square, method="ars443", rtol=1e-7, atol=1e-9, t_eval=[0.5])
+    stages = res.counters["evaluations"] * mass.n_muscles
+    per_stage = res.counters["newton_iterations"] / stages
+    assert 1.0 <= per_stage <= 3.5, per_stage
+
+
+def test_error_scale_uses_the_largest_magnitude_so_far():
+    # a component passing through zero (a joint velocity at a reversal) is measured against the
+    # largest magnitude it has had, not against atol alone
+    from myotendon.mujoco import adaptive as ad
+
+    nv, n = 1, 1
+    ke_q, ke_v = np.zeros((5, nv)), np.zeros((5, nv))
+    ke_v[1] = 1.0  # an error in the velocity's stages only
+    ki_a, ki_l = np.zeros((5, n)), np.zeros((5, n))
+    zeros_v, zeros_m = np.zeros(nv), np.zeros(n)
+    atol = np.full(4, 1e-9)
+
+    def norm(v_max):
+        y_max = np.zeros((4, 1))
+        y_max[1, 0] = v_max
+        return ad._error_norm(1e-3, zeros_v, zeros_v, zeros_m, zeros_m, ke_q, ke_v, ki_a,
+                              ki_l, zeros_v, zeros_v, zeros_m, zeros_m, y_max, 1e-6, atol)
+
+    w = ad.AE[4, 1] - ad.B_HAT_E[1]
+    expected = abs(1e-3 * w) / (1e-9 + 1e-6 * 0.5) / 2.0  # RMS over 4 components
+    assert norm(0.5) == pytest.approx(expected, rel=1e-12)
+    assert norm(0.0) == pytest.approx(norm(0.5) * (1e-9 + 0.5e-6) / 1e-9, rel=1e-12)

@@ -57,14 +57,15 @@ from numba import types
 from numpy.typing import NDArray
 
 from myotendon._jit import kernel
-from myotendon.integrate import implicit_l_ce
-from myotendon.mtu import tension
+from myotendon.integrate import implicit_bracket
+from myotendon.mtu import L_CE_MIN_NORM, STEP_R_TOL, solve_balance, tension
 from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco into LLVM's symbol table)
 from myotendon.mujoco.stages import DIVERGED, DIVERGED_F_NORM, QMAX, RUNNING
-from myotendon.params import P_F_MAX, P_TAU, P_TAU_DEACT
+from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT
 
 __all__ = ["AE", "AI", "B_HAT_E", "B_HAT_I", "Body", "K_ACCEPTED", "K_EVALS", "K_FAILED",
-           "K_REJECTED", "K_ROW", "K_STATUS", "N_K", "integrate_chunk"]
+           "K_NEWTON", "K_REJECTED", "K_ROW", "K_STATUS", "N_K", "N_WORK",
+           "integrate_chunk"]
 
 _SIG = types.void(types.uintp, types.uintp)
 mj_fwdPosition = types.ExternalFunction("mj_fwdPosition", _SIG)
@@ -106,11 +107,14 @@ B_HAT_E = np.array([0.5, 0.0, 0.0, 0.0, 0.5])
 """Embedded weights of the explicit part: the trapezoidal rule (the rate at the step's end is
 the next step's first stage, computed anyway)."""
 
-K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT = range(8)
+K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON = range(9)
 """Indices into the counters of :func:`integrate_chunk`: status, next record row, accepted,
 rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics evaluations,
-current excitation segment, next output time."""
-N_K = 8
+current excitation segment, next output time, Newton iterations of the fibre stages (balance
+evaluations)."""
+N_K = 9
+N_WORK = 30
+"""Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
 """Smallest step [s]: a failed step below it ends the run (diverged)."""
@@ -159,6 +163,19 @@ def _accelerations(body, act_id, p, l_mtu, l_ce, acc):
     return True
 
 
+@kernel(inline="always")
+def _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu):
+    """The backward-Euler fibre length of :func:`myotendon.integrate.implicit_l_ce` (step
+    ``hg`` from ``known_l``) and the Newton iterations it took."""
+    lo, hi, inv_h, closed = implicit_bracket(p, i, form, hg, a_i, known_l, l_mtu)
+    if closed != 0:
+        x, it = (lo if closed < 0 else hi), 0
+    else:
+        x, it, _ = solve_balance(p, i, form, l_mtu, a_i, known_l, inv_h, lo, hi,
+                                 known_l + v_guess * hg, STEP_R_TOL)
+    return max(x, L_CE_MIN_NORM * p[P_L_OPT, i]), it
+
+
 @kernel
 def start_rates(body, ten_id, act_id, p, q, v, l_ce, acc, l_mtu):
     """The body's accelerations at a state (the first stage of the first step)."""
@@ -178,7 +195,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
     at each output time ``t_out`` (steps end on them) and, with ``record_steps``, after every
     accepted step. ``atol`` per group ``(q, v, a, l_ce)``; ``h_fixed > 0`` takes steps of that
     size with no error control (for convergence studies). ``k`` the counters (:data:`K_STATUS`
-    ...), ``work`` scratch of shape ``(26, max(nv, n))``.
+    ...), ``work`` scratch of shape ``(N_WORK, max(nv, n))``.
     """
     nv = body.qvel.shape[0]
     n = ten_id.shape[0]
@@ -200,6 +217,9 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
     l_s = work[23, :n]
     l_mtu = work[24, :n]
     u = work[25, :n]
+    # the largest magnitude of each component so far (the error's relative scale)
+    y_max = work[26:30]
+
     t = t_h[0]
     h = t_h[1]
     n_seg = u_rows.shape[0]
@@ -228,7 +248,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
         if not ok:
             k[K_FAILED] += 1
             h = 0.25 * h_try
-            if h < H_MIN or h_fixed > 0.0:
+            if not h >= H_MIN or h_fixed > 0.0:
                 k[K_STATUS] = DIVERGED
                 break
             continue
@@ -236,7 +256,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
             err = 0.0
         else:
             err = _error_norm(h_try, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s,
-                              rtol, atol)
+                              y_max, rtol, atol)
         if err > 1.0:
             k[K_REJECTED] += 1
             h = h_try * max(0.2, 0.9 * err ** (-1.0 / 3.0))
@@ -246,10 +266,14 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
             q[j] = qs[j]
             v[j] = vs[j]
             acc[j] = ke_v[4, j]
+            y_max[0, j] = max(y_max[0, j], abs(q[j]))
+            y_max[1, j] = max(y_max[1, j], abs(v[j]))
         for i in range(n):
             a[i] = a_s[i]
             l_ce[i] = l_s[i]
             v_ce[i] = ki_l[4, i]
+            y_max[2, i] = max(y_max[2, i], a[i])
+            y_max[3, i] = max(y_max[3, i], l_ce[i])
         t = stop if clipped else t + h_try
         k[K_ACCEPTED] += 1
         factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-1.0 / 3.0)))
@@ -318,7 +342,8 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, ke_
             # Newton starts from the last stage's fibre rate (the step's start: the last step's
             # end rate)
             v_guess = ki_l[s - 1, i] if s > 1 else ki_l[0, i]
-            l_i = implicit_l_ce(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
+            l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
+            k[K_NEWTON] += it
             ki_a[s, i] = (a_i - known_a) / hg
             ki_l[s, i] = (l_i - known_l) / hg
             a_s[i] = a_i
@@ -332,8 +357,10 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, ke_
 
 
 @kernel(inline="always")
-def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, rtol, atol):
-    """RMS of the scaled difference between the third-order step and its embedded pair."""
+def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, y_max, rtol, atol):
+    """RMS of the scaled difference between the third-order step and its embedded pair; each
+    component's scale ``atol + rtol max(|y_old|, |y_new|, |y|_max so far)`` (``y_max`` rows:
+    ``q``, ``v``, ``a``, ``l_ce``)."""
     nv = q.shape[0]
     n = a.shape[0]
     total = 0.0
@@ -344,8 +371,8 @@ def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, rtol
             w = AE[4, r] - B_HAT_E[r]
             eq += w * ke_q[r, j]
             ev += w * ke_v[r, j]
-        sq = atol[0] + rtol * max(abs(q[j]), abs(qs[j]))
-        sv = atol[1] + rtol * max(abs(v[j]), abs(vs[j]))
+        sq = atol[0] + rtol * max(max(abs(q[j]), abs(qs[j])), y_max[0, j])
+        sv = atol[1] + rtol * max(max(abs(v[j]), abs(vs[j])), y_max[1, j])
         total += (h * eq / sq) ** 2 + (h * ev / sv) ** 2
     for i in range(n):
         ea = 0.0
@@ -354,7 +381,7 @@ def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, rtol
             w = AI[4, r] - B_HAT_I[r]
             ea += w * ki_a[r, i]
             el += w * ki_l[r, i]
-        sa = atol[2] + rtol * max(abs(a[i]), abs(a_s[i]))
-        sl = atol[3] + rtol * max(abs(l_ce[i]), abs(l_s[i]))
+        sa = atol[2] + rtol * max(max(abs(a[i]), abs(a_s[i])), y_max[2, i])
+        sl = atol[3] + rtol * max(max(abs(l_ce[i]), abs(l_s[i])), y_max[3, i])
         total += (h * ea / sa) ** 2 + (h * el / sl) ** 2
     return (total / (2 * nv + 2 * n)) ** 0.5

@@ -158,8 +158,9 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
         Largest step [s].
 
     The result's ``counters`` hold ``steps`` (accepted), ``rejected`` (error test),
-    ``failed`` (non-finite or absurd stages, retried smaller) and ``evaluations`` (forward
-    dynamics); ``meta['method']`` the method.
+    ``failed`` (non-finite or absurd stages, retried smaller), ``evaluations`` (forward
+    dynamics) and ``newton_iterations`` (of the fibre stages, each one balance evaluation);
+    ``meta['method']`` the method.
 
     >>> import myotendon.mujoco as mm
     >>> arm = mm.load_builtin("planar_arm")
@@ -203,7 +204,7 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     k = np.zeros(ad.N_K, dtype=np.int64)
     k[ad.K_ROW] = 1
     t_h = np.array([0.0, min(1e-4, duration) if h_fixed == 0 else h_fixed])
-    work = np.zeros((26, width))
+    work = np.zeros((ad.N_WORK, width))
     while True:
         ad.integrate_chunk(body, ten_id, act_id, p, form, exc.rows, exc.breaks, te,
                            record_steps, duration, rtol, atol_arr, float(h_fixed),
@@ -259,7 +260,7 @@ def _result(model, rec, k, t_reached, duration, exc, form, form_name, method, rt
     ok = int(k[ad.K_STATUS]) == RUNNING
     counters = {"steps": int(k[ad.K_ACCEPTED]), "rejected": int(k[ad.K_REJECTED]),
                 "failed": int(k[ad.K_FAILED]), "evaluations": int(k[ad.K_EVALS]),
-                "clamped_excitations": 0}
+                "newton_iterations": int(k[ad.K_NEWTON]), "clamped_excitations": 0}
     message = (f"reached t = {duration:g} s in {counters['steps']} steps ({counters['rejected']} "
                f"rejected, {counters['failed']} failed)" if ok else
                f"diverged at t = {t_reached:.6g} s: a stage's state or tension stayed "
