@@ -28,27 +28,13 @@ from myotendon.mujoco.ground import (
     U_FZ,
     U_STATE,
     U_STRIDE,
-    apply_forces_now,
     site_pushes,
 )
-from myotendon.mujoco.simulator import engine_for
 from myotendon.mujoco.stages import force_list
 
-MASS, G = 60.0, 9.81
-WEIGHT = MASS * G
-POINTS = ["p0", "p1", "p2", "p3"]
+from blockscene import BLOCK, G, MASS, POINTS, WEIGHT, run_block
+
 SETTINGS = ContactSettings(stiffness=78480.0, damping=6540.0, impedance=0.9, friction=0.9)
-
-BLOCK = f"""<mujoco><option timestep="0.001" integrator="Euler" gravity="0 0 -{G}">
-<flag contact="disable" constraint="disable"/></option><size nuserdata="16"/>
-<worldbody><body name="block">
-<joint name="x" type="slide" axis="1 0 0"/><joint name="z" type="slide" axis="0 0 1"/>
-<joint name="pitch" type="hinge" axis="0 1 0"/>
-<inertial pos="0 0 0" mass="{MASS}" diaginertia="5 5 5"/>
-<site name="p0" pos="-0.3 0 -0.1"/><site name="p1" pos="-0.1 0 -0.1"/>
-<site name="p2" pos="0.1 0 -0.1"/><site name="p3" pos="0.3 0 -0.1"/>
-</body></worldbody></mujoco>"""
-
 
 def _block(settings=SETTINGS, dt=0.001):
     m = mujoco.MjModel.from_xml_string(add_contact_ground(BLOCK, POINTS, settings))
@@ -57,25 +43,25 @@ def _block(settings=SETTINGS, dt=0.001):
     return m, mujoco.MjData(m)
 
 
+def _contact_forces(m, d):
+    """MuJoCo's own contact forces of the step, ``(x, z)`` per point, world frame, on the point."""
+    applied = np.zeros((len(POINTS), 2))
+    for i in range(d.ncon):
+        f = np.zeros(6)
+        mujoco.mj_contactForce(m, d, i, f)
+        c = d.contact[i]
+        world = c.frame.reshape(3, 3).T @ f[:3]  # on geom2 (the sphere)
+        applied[POINTS.index(m.geom(c.geom2).name.removeprefix("contact_"))] = world[[0, 2]]
+    return applied
+
+
 def _run(m, d, forces, n):
-    engine = engine_for(m, d)
-    rows = []
-    for k in range(n):
-        mujoco.mj_step1(m, d)
-        d.qfrc_applied[:] = 0.0
-        apply_forces_now(forces, engine, k)
-        read = d.userdata.copy()
-        mujoco.mj_step2(m, d)
-        applied = np.zeros((len(POINTS), 2))  # MuJoCo's own contact forces of the step
-        for i in range(d.ncon):
-            f = np.zeros(6)
-            mujoco.mj_contactForce(m, d, i, f)
-            c = d.contact[i]
-            world = c.frame.reshape(3, 3).T @ f[:3]  # on geom2 (the sphere), world frame
-            applied[POINTS.index(m.geom(c.geom2).name.removeprefix("contact_"))] = world[[0, 2]]
-        rows.append((d.qpos.copy(), d.qvel.copy(), read, applied))
-    qpos, qvel, ud, applied = (np.array(a) for a in zip(*rows))
-    return qpos, qvel, ud, applied
+    """The ground's userdata as the reflexes read it (before ``mj_step2``), and the forces
+    MuJoCo applied in the step."""
+    qpos, qvel, _, read, applied = run_block(m, d, forces, n,
+                                             before_step2=lambda m, d: d.userdata.copy(),
+                                             after_step2=_contact_forces)
+    return qpos, qvel, read, applied
 
 
 def sink(settings, m, n_points=4):

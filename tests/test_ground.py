@@ -16,28 +16,15 @@ from myotendon.mujoco.ground import (
     U_FZ,
     U_STATE,
     U_STRIDE,
-    apply_forces_now,
     geyer_ground,
     ground_params,
     site_pushes,
 )
-from myotendon.mujoco.simulator import engine_for
 from myotendon.mujoco.stages import force_list
 
-MASS, G = 60.0, 9.81
-WEIGHT = MASS * G
-K_Z = 78480.0  # the walker's: 80 kg g / 1 cm
-POINTS = ["p0", "p1", "p2", "p3"]
+from blockscene import BLOCK, G, POINTS, WEIGHT, run_block
 
-BLOCK = f"""<mujoco><option timestep="0.001" integrator="Euler" gravity="0 0 -{G}">
-<flag contact="disable" constraint="disable"/></option><size nuserdata="16"/>
-<worldbody><body name="block">
-<joint name="x" type="slide" axis="1 0 0"/><joint name="z" type="slide" axis="0 0 1"/>
-<joint name="pitch" type="hinge" axis="0 1 0"/>
-<inertial pos="0 0 0" mass="{MASS}" diaginertia="5 5 5"/>
-<site name="p0" pos="-0.3 0 -0.1"/><site name="p1" pos="-0.1 0 -0.1"/>
-<site name="p2" pos="0.1 0 -0.1"/><site name="p3" pos="0.3 0 -0.1"/>
-</body></worldbody></mujoco>"""
+K_Z = 78480.0  # the walker's: 80 kg g / 1 cm
 
 SINK = WEIGHT / 4 / K_Z
 """Static sink [m] of the block on its four points: each carries a quarter of its weight."""
@@ -50,16 +37,7 @@ def _block(dt=0.001):
 
 
 def _run(m, d, forces, n):
-    engine = engine_for(m, d)
-    rows = []
-    for k in range(n):
-        mujoco.mj_step1(m, d)
-        d.qfrc_applied[:] = 0.0
-        apply_forces_now(forces, engine, k)
-        mujoco.mj_step2(m, d)
-        rows.append((d.qpos.copy(), d.qvel.copy(), d.userdata.copy(), d.qacc.copy()))
-    qpos, qvel, ud, qacc = (np.array(a) for a in zip(*rows))
-    return qpos, qvel, ud, qacc
+    return run_block(m, d, forces, n, after_step2=lambda m, d: d.qacc.copy())
 
 
 @pytest.mark.parametrize("dt", [0.001, 0.002])
