@@ -174,8 +174,13 @@ def n_steps_for(duration: float, dt: float) -> int:
 
     >>> n_steps_for(0.0155, 0.01), n_steps_for(0.3, 0.1), n_steps_for(1e-6, 0.01)
     (2, 3, 1)
+    >>> n_steps_for(3600.0, 1e-9)
+    3600000000000
     """
-    return max(1, math.ceil(duration / dt * (1.0 - 1e-9)))
+    ratio = duration / dt
+    whole = round(ratio)
+    n = whole if abs(ratio - whole) <= 1e-9 * ratio else math.ceil(ratio)
+    return max(1, n)
 
 
 def recorded_steps(n_steps: int, every: int) -> NDArray[np.int64]:

@@ -335,7 +335,7 @@ def from_record(model: WalkerModel, rec, dt: float, muscles: dict[str, NDArray],
         energy=energy, muscle_energy=rec.energy if energy is not None else np.zeros((0, n_mus)),
         limits=limit_torques(model, rec.qpos, rec.qvel))
     res.metrics = gait_metrics(res)
-    res.metrics["fall"] = status["message"].split(": ", 1)[-1] if fell else None
+    res.metrics["fall"] = status["message"].split(": ", 1)[-1].removeprefix("fall: ") if fell else None
     return res
 
 
