@@ -407,6 +407,10 @@ def test_step_count_times_and_meta(vas):
     assert tr.meta["method"] == "implicit" and tr.meta["formulation"] == "gh2010" and tr.meta["dt"] == 1e-3
     # duration an exact multiple of dt up to rounding: no extra step
     assert n_steps_for(0.3, 0.1) == 3 and n_steps_for(0.5, 1e-4) == 5000
+    # long runs: the tolerance never takes whole steps off, and a fraction of a step still counts
+    assert n_steps_for(3600.0, 1e-9) == 3_600_000_000_000
+    assert n_steps_for(3600.0 + 0.5e-9, 1e-9) == 3_600_000_000_001
+    assert n_steps_for(1e4 * 0.1, 0.1) == 10_000 and n_steps_for(1000.05, 0.1) == 10_001
 
 
 def test_forces_in_the_result_are_those_of_its_states(trio):

@@ -168,7 +168,8 @@ def n_steps_for(duration: float, dt: float) -> int:
     The one rule for a duration that is not a whole number of steps, in every simulation of the
     package (:func:`simulate`, the coupled MuJoCo runs, the command line): the run takes whole
     steps of ``dt`` and ends at ``n dt``, the first step time at or after ``duration`` (a
-    duration within 1e-9 relative of a whole number of steps counts as that number). So
+    duration within 1e-9 relative, and within a thousandth of a step, of a whole number of
+    steps counts as that number: rounding, never a step dropped from a long run). So
     ``duration = 0.0155`` at ``dt = 0.01`` runs 2 steps, to 0.02 s; the result's
     ``meta["duration"]`` is ``n dt``.
 
@@ -179,7 +180,7 @@ def n_steps_for(duration: float, dt: float) -> int:
     """
     ratio = duration / dt
     whole = round(ratio)
-    n = whole if abs(ratio - whole) <= 1e-9 * ratio else math.ceil(ratio)
+    n = whole if abs(ratio - whole) <= min(1e-9 * ratio, 1e-3) else math.ceil(ratio)
     return max(1, n)
 
 
