@@ -76,14 +76,45 @@ def plot_convergence(history: History):
             title="CMA-ES step size")
     params = history.meta.get("parameters", [])
     best_rows = _best_so_far_rows(history)
+    named = _largest_movers(best_rows, params, LABELLED_PARAMETERS)
     for j, p in enumerate(params):
         frac = (best_rows[:, j] - p["low"]) / (p["high"] - p["low"])
-        ax3.plot(gen[: len(frac)], frac, label=p["name"] if len(params) <= 12 else None)
+        if j in named:  # tab10 without its grey (C7), which the unnamed lines use
+            colour = f"C{(0, 1, 2, 3, 4, 5, 6, 8, 9)[named.index(j) % 9]}"
+            ax3.plot(gen[: len(frac)], frac, lw=1.4, color=colour, label=p["name"], zorder=3)
+        else:
+            ax3.plot(gen[: len(frac)], frac, lw=0.8, color="0.75", zorder=2)
+    others = len(params) - len(named)
     ax3.set(xlabel="generation", ylabel="(x - low) / (high - low) [-]", ylim=(-0.02, 1.02),
-            title="Best-so-far parameters in their bounds")
-    if 0 < len(params) <= 12:
+            title="Best-so-far parameters in their bounds"
+                  + (f"\n(the {len(named)} that moved most named; {others} others grey)" if others else ""))
+    if named:
         ax3.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7)
     return fig
+
+
+LABELLED_PARAMETERS = 8
+"""At most this many parameters are named in the convergence figure: those that moved most."""
+
+
+def _largest_movers(best_rows: np.ndarray, params: list[dict], n: int) -> list[int]:
+    """Indices of the ``n`` parameters whose best-so-far value moved most over the run, as
+    fractions of their bounds (all of them when there are ``n`` or fewer), in parameter order.
+
+    >>> rows = np.array([[0.0, 5.0, 1.0], [0.5, 5.0, 1.1]])
+    >>> ps = [{"low": 0.0, "high": 1.0}, {"low": 0.0, "high": 10.0}, {"low": 0.0, "high": 2.0}]
+    >>> _largest_movers(rows, ps, 2)
+    [0, 2]
+    """
+    if len(params) <= n:
+        return list(range(len(params)))
+    finite = np.isfinite(best_rows).all(axis=1)
+    if not finite.any():
+        return []
+    rows = best_rows[finite]
+    span = np.array([p["high"] - p["low"] for p in params])
+    moved = np.abs(rows[-1] - rows[0]) / span
+    return sorted(int(j) for j in np.argsort(-moved, kind="stable")[:n])
 
 
 def _best_so_far_rows(history: History) -> np.ndarray:

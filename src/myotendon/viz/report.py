@@ -418,18 +418,8 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
 
     if arm_demo is not None:
         t0 = time.perf_counter()
-        arm_dir = out / "arm"
-        try:
-            figs = arm_demo(arm_dir, progress=progress)
-            sections.append(_Section(
-                "The arm model", "A musculoskeletal arm in MuJoCo driven by these muscles, "
-                "written as `myotendon run planar_arm --out DIR` writes a run.",
-                [(f"arm/{rel}", caption, [f"arm/{d}" for d in data]) for rel, caption, data in figs]))
-            files += sorted({arm_dir / rel for rel, _, data in figs} | {arm_dir / d for _, _, data in figs for d in data})
-        except Exception as e:  # the demo still writes its report; the command then fails
-            log.exception("arm demo failed")
-            failures.append(f"arm demo failed: {type(e).__name__}: {e}")
-            sections.append(_Section("The arm model", f"The arm model failed: {e}"))
+        _guarded_section("The arm model", "arm demo", lambda: _arm_section(arm_demo, out, progress),
+                         sections, files, failures)
         step("arm", t0, "walker" if walk_fn is not None else "")
     elif arm_note:
         sections.append(_Section("The arm model", f"Not included: {arm_note}."))
@@ -438,14 +428,9 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     walker_summary: dict[str, Any] | None = None
     if walk_fn is not None:
         t0 = time.perf_counter()
-        try:
-            sec, written, walker_checks, walker_summary = _walker_section(walk_fn, out, walker_seconds)
-            sections.append(sec)
-            files += written
-        except Exception as e:  # the demo still writes its report; the command then fails
-            log.exception("walker demo failed")
-            failures.append(f"walker demo failed: {type(e).__name__}: {e}")
-            sections.append(_Section("The reflex walker", f"The walker failed: {e}"))
+        walker_checks, walker_summary = _guarded_section(
+            "The reflex walker", "walker demo", lambda: _walker_section(walk_fn, out, walker_seconds),
+            sections, files, failures) or ([], None)
         step("walker", t0, "optimize" if optimize else "")
     elif walk_note:
         sections.append(_Section("The reflex walker", f"Not included: {walk_note}."))
@@ -453,14 +438,9 @@ def build_demo(out: Path, *, arm: bool = True, progress: bool = False, muscles: 
     optimize_checks: list[list[Any]] = []
     if optimize:
         t0 = time.perf_counter()
-        try:
-            sec, written, optimize_checks = _optimize_section(out, optimize_generations)
-            sections.append(sec)
-            files += written
-        except Exception as e:  # the demo still writes its report; the command then fails
-            log.exception("optimisation demo failed")
-            failures.append(f"optimisation demo failed: {type(e).__name__}: {e}")
-            sections.append(_Section("Optimisation", f"The optimisation failed: {e}"))
+        optimize_checks, = _guarded_section(
+            "Optimisation", "optimisation demo", lambda: _optimize_section(out, optimize_generations),
+            sections, files, failures) or ([],)
         step("optimize", t0)
     bar.close()
 
@@ -488,6 +468,33 @@ def _find_walker():
         log.warning("walker not available: %s", e)
         return None, f"the MuJoCo part could not be imported ({e})"
     return walk, ""
+
+
+def _guarded_section(title: str, label: str, build, sections: list, files: list, failures: list):
+    """Run one section of the demo (``build()`` returns the section, the files it wrote, and
+    what else the caller needs) and add it; if it raises, the report still gets the section with
+    the error, ``failures`` names it (the command then fails), and ``None`` is returned."""
+    try:
+        sec, written, *rest = build()
+    except Exception as e:  # the demo still writes its report; the command then fails
+        log.exception("%s failed", label)
+        failures.append(f"{label} failed: {type(e).__name__}: {e}")
+        sections.append(_Section(title, f"{title} failed: {e}"))
+        return None
+    sections.append(sec)
+    files += written
+    return rest
+
+
+def _arm_section(arm_demo, out: Path, progress: bool):
+    """The arm model's section: ``arm_demo`` writes its figures and data under ``out/arm``."""
+    arm_dir = out / "arm"
+    figs = arm_demo(arm_dir, progress=progress)
+    sec = _Section("The arm model", "A musculoskeletal arm in MuJoCo driven by these muscles, "
+                   "written as `myotendon run planar_arm --out DIR` writes a run.",
+                   [(f"arm/{rel}", caption, [f"arm/{d}" for d in data]) for rel, caption, data in figs])
+    written = sorted({arm_dir / rel for rel, _, data in figs} | {arm_dir / d for _, _, data in figs for d in data})
+    return sec, written
 
 
 def _walker_section(walk_fn, out: Path, seconds: float):
