@@ -292,7 +292,11 @@ def main(argv: list[str] | None = None) -> int:
                     ref_q = ref.qpos[:, 0]
                     print(f"{scene}: our reference (DOP853, rtol 1e-13) in "
                           f"{time.perf_counter() - t0:.1f} s", flush=True)
-                model.simulate(0.01, timed_excitation(scene, n), method="ars443")  # compile
+                # compile both paths before any clock starts
+                model.simulate(0.01, timed_excitation(scene, n), method="ars443")
+                warm = timed_excitation(scene, n, FIXED_DT[0])
+                model.simulate(0.01, warm[:11] if np.ndim(warm) else warm, dt=FIXED_DT[0],
+                               every=10, moment_arms=False)
                 ours = ours_runs(model, scene, n, ref_q, args.repeats, args.quick,
                                  args.end_only)
                 for p in ours["ars443"]:
