@@ -18,8 +18,9 @@ Methods
 * ``Python euler``: ``python_loop.py``, the same math on scalar floats. It is slow, so it runs at
   1 muscle (the full 0.5 s) and at 100 muscles on the protocol scaled by 0.1 in time (0.05 s).
 
-Figures are ns per muscle-step: the median and the minimum over several repeats (the machine is
-shared and noisy). Every repeat runs the protocol enough times to last at least ``min_time``; the
+Figures are ns per muscle-step of CPU time (``time.thread_time``: every method runs on the calling
+thread, and on a shared machine a thread's CPU time grows far less with the others' load than its
+wall time): the median and the minimum over several repeats. Every repeat runs the protocol enough times to last at least ``min_time``; the
 methods of one ``n`` are measured in turn within each repeat, so drift in the machine's load hits
 them alike. The table is printed and written to ``benchmarks/out/kernel.json``.
 
@@ -243,9 +244,9 @@ def benches_for(sc: Scenario, lib: ctypes.CDLL) -> list[Bench]:
 def timed_run(b: Bench) -> float:
     """Seconds of one protocol run from the initial state (the reset is not timed)."""
     b.reset()
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     b.run()
-    return time.perf_counter() - t0
+    return time.thread_time() - t0
 
 
 def calibrate(b: Bench, min_time: float) -> None:
@@ -429,7 +430,7 @@ def print_header(env: dict[str, object], repeats: int, min_time: float, warm_s: 
     print(f"gcc      {env['gcc']}   (C built with gcc -O3 -shared -fPIC)")
     print(f"Scenario 7 presets cycled to n, l_mtu = l_opt + l_slack held, equilibrium at a = {A0};"
           f" u = {A0} / 1 from 0.1 s to 0.3 s / {A0}, 0.5 s")
-    print(f"Method   median (min) of {repeats} repeats, each >= {min_time:.2f} s of runs;"
+    print(f"Method   median (min) of {repeats} repeats, each >= {min_time:.2f} s of CPU time;"
           f" warm-up {warm_s:.1f} s")
 
 

@@ -37,10 +37,9 @@ from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import numpy as np
-from numba.extending import overload
 from numpy.typing import NDArray
 
-from myotendon._jit import STAGE_OPTIONS, kernel, select
+from myotendon._jit import kernel, seam
 from myotendon.activation import activation_decay, activation_rate, activation_step
 from myotendon.mtu import (
     GEYER2003,
@@ -389,15 +388,6 @@ SPECS: dict[str, MethodSpec] = {
 """The methods a time loop can step (SciPy's ``"reference"`` has no step function)."""
 
 
-def step_muscles(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
-    """One step of every muscle by ``method``, a kind of :data:`SPECS` (compiled code only).
-
-    The same step as :func:`advance`, chosen by the kind's type when the caller is compiled,
-    so the caller contains that method alone. ``history`` starts as ``SPECS[name].history``.
-    """
-    raise TypeError("step_muscles runs inside compiled code; from Python use advance()")
-
-
 def _step_euler(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
     advance_euler(p, form, method.dt, u, l_mtu_new, a, l_ce, v_ce)
 
@@ -419,23 +409,11 @@ STEPS: dict[type, Callable] = {Euler: _step_euler, Rk4: _step_rk4, Implicit: _st
 """Kind -> implementation of :func:`step_muscles` (a new method registers here)."""
 
 
-@overload(step_muscles, inline="always", jit_options=STAGE_OPTIONS)
-def _step_muscles(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
-    return select(STEPS, method, "muscle method")
+@seam(STEPS, "muscle method")
+def step_muscles(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
+    """One step of every muscle by ``method``, a kind of :data:`SPECS` (compiled code only).
 
-
-def step_muscles_call(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
-    """:func:`step_muscles` as a call of its own rather than inlined into the caller.
-
-    For loops whose every step covers many muscles (:func:`myotendon.simulate.run_chunk`), where
-    one call per step costs nothing beside the step: Numba compiles an inlined overload's
-    implementation on its own as well and then optimises the inlined copy again inside the
-    caller, so inlining would compile the step twice (``benchmarks/before_after.py``, cold
-    probes). Compiled code only.
+    The same step as :func:`advance`, chosen by the kind's type when the caller is compiled,
+    so the caller contains that method alone. ``history`` starts as ``SPECS[name].history``.
     """
-    raise TypeError("step_muscles_call runs inside compiled code; from Python use advance()")
-
-
-@overload(step_muscles_call, inline="never", jit_options=STAGE_OPTIONS)
-def _step_muscles_call(method, p, form, u, l_mtu, l_mtu_new, a, l_ce, v_ce, history):
-    return select(STEPS, method, "muscle method")
+    raise TypeError("step_muscles runs inside compiled code; from Python use advance()")

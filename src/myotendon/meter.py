@@ -22,12 +22,11 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba.extending import overload
 from numpy.typing import NDArray
 
-from myotendon._jit import STAGE_OPTIONS, select
+from myotendon._jit import seam
 
-__all__ = ["METERS", "METER_RESULTS", "MeterState", "NoMeter", "meter", "meter_call", "meter_rows",
+__all__ = ["METERS", "METER_RESULTS", "MeterState", "NoMeter", "meter", "meter_rows",
            "new_meter_state"]
 
 
@@ -70,29 +69,13 @@ def new_meter_state(rows: int, n_muscles: int) -> MeterState:
                       np.full(1, -1, dtype=np.int64))
 
 
+@seam(METERS, "meter")
 def meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
     """Meter stage at step ``k``: muscles' packed parameters ``p``, formulation code ``form``,
     excitation ``u``, activation ``a``, length ``l_mtu`` [m] the state was solved at, fibre
     length ``l_ce`` [m] and velocity ``v_ce`` [m/s]; ``acc`` the :class:`MeterState`.
     Compiled code only."""
     raise TypeError("meter runs inside compiled code")
-
-
-@overload(meter, inline="always", jit_options=STAGE_OPTIONS)
-def _meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
-    return select(METERS, kind, "meter")
-
-
-def meter_call(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
-    """:func:`meter` as a call of its own rather than inlined into the caller, for loops whose
-    every step covers many muscles (see :func:`myotendon.integrate.step_muscles_call`).
-    Compiled code only."""
-    raise TypeError("meter_call runs inside compiled code")
-
-
-@overload(meter_call, inline="never", jit_options=STAGE_OPTIONS)
-def _meter_call(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
-    return select(METERS, kind, "meter")
 
 
 def _no_meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):

@@ -24,8 +24,9 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon._jit import kernel
 from myotendon.checks import column, count, positive
 from myotendon.errors import ParameterError, bad, warn_physical
-from myotendon.integrate import METHODS, SPECS, step_muscles_call
-from myotendon.meter import METER_RESULTS, NoMeter, meter_call, meter_rows, new_meter_state
+from myotendon.integrate import METHODS, SPECS, step_muscles
+from myotendon.meter import METER_RESULTS, NoMeter, meter_rows, new_meter_state
+from myotendon.meter import meter as meter_stage  # simulate() has an argument named meter
 from myotendon.mtu import (
     EXPLICIT_A_MIN,
     equilibrium,
@@ -74,8 +75,8 @@ def run_chunk(p, form, method, l_mtu_in, u_in, a, l_ce, v_ce, n_steps, k0, every
             u_k = u_row if const_u else u_in[k]
             l0 = l_row if const_l else l_mtu_in[k]
             l1 = l_row if const_l else l_mtu_in[k + 1]
-        meter_call(meter_kind, p, form, u_k, a, l0, l_ce, v_ce, acc, k0 + k)
-        step_muscles_call(method, p, form, u_k, l0, l1, a, l_ce, v_ce, history)
+        meter_stage(meter_kind, p, form, u_k, a, l0, l_ce, v_ce, acc, k0 + k)
+        step_muscles(method, p, form, u_k, l0, l1, a, l_ce, v_ce, history)
         countdown -= 1
         if countdown == 0:
             countdown = every
@@ -370,7 +371,7 @@ def simulate(
 
 @kernel
 def _meter_now(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
-    meter_call(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k)
+    meter_stage(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k)
 
 
 def _check_finite(ms: MuscleSet, a, l_ce, v_ce, t: float) -> None:

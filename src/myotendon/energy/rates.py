@@ -4,7 +4,7 @@ A *model* is a ``NamedTuple`` of options -- :class:`Wang2012`, :class:`Bhargava2
 :class:`Umberger2010` -- built and checked by :func:`wang2012`, :func:`bhargava2004`,
 :func:`umberger2010` (or :func:`model` by name). The compiled stub :func:`rate_terms` picks the
 model's kernel by the class of its first argument when a loop is compiled
-(:func:`myotendon._jit.select`), so a loop compiles only the model it runs and a new model plugs
+(:func:`myotendon._jit.seam`), so a loop compiles only the model it runs and a new model plugs
 in by registering its kernel in :data:`MODELS`.
 
 Every kernel returns five rates [W] per muscle, in the rows of :data:`ROWS`: activation heat,
@@ -38,10 +38,9 @@ import math
 from typing import Any, Union
 
 import numpy as np
-from numba.extending import overload
 from numpy.typing import ArrayLike, NDArray
 
-from myotendon._jit import STAGE_OPTIONS, kernel, select
+from myotendon._jit import kernel, seam
 from myotendon.curves import f_l as _f_l
 from myotendon.energy import bhargava2004 as _bh
 from myotendon.energy import umberger2010 as _um
@@ -83,13 +82,6 @@ NAMES: dict[str, type] = {"wang2012": Wang2012, "bhargava2004": Bhargava2004, "u
 
 # --- the seam ----------------------------------------------------------------------------------
 
-def rate_terms(model, mp, p, i, u, a, l_norm, v_ce, f_active, f_passive, f_tendon, f_l):
-    """Rates [W] of muscle ``i`` by ``model``: ``(activation, maintenance, shortening, work,
-    total)``. ``mp`` is :attr:`MetabolicParams.packed`, ``p`` the muscles' packed parameters;
-    the state as in the module docstring (``l_norm`` in l_opt). Compiled code only."""
-    raise TypeError("rate_terms runs inside compiled code; use rates()")
-
-
 def _wang(model, mp, p, i, u, a, l_norm, v_ce, f_active, f_passive, f_tendon, f_l):
     return _wa.wang2012_rates(mp[M_MASS, i], mp[M_SLOW, i], mp[M_ACT_SLOW, i], mp[M_ACT_FAST, i],
                               mp[M_MAINT_SLOW, i], mp[M_MAINT_FAST, i], u, a, l_norm, v_ce,
@@ -111,9 +103,12 @@ MODELS: dict[type, Any] = {Wang2012: _wang, Bhargava2004: _bhargava, Umberger201
 """Model kind -> its kernel, with :func:`rate_terms`'s parameters."""
 
 
-@overload(rate_terms, inline="always", jit_options=STAGE_OPTIONS)
-def _rate_terms(model, mp, p, i, u, a, l_norm, v_ce, f_active, f_passive, f_tendon, f_l):
-    return select(MODELS, model, "metabolic model")
+@seam(MODELS, "metabolic model")
+def rate_terms(model, mp, p, i, u, a, l_norm, v_ce, f_active, f_passive, f_tendon, f_l):
+    """Rates [W] of muscle ``i`` by ``model``: ``(activation, maintenance, shortening, work,
+    total)``. ``mp`` is :attr:`MetabolicParams.packed`, ``p`` the muscles' packed parameters;
+    the state as in the module docstring (``l_norm`` in l_opt). Compiled code only."""
+    raise TypeError("rate_terms runs inside compiled code; use rates()")
 
 
 @kernel(inline="always")

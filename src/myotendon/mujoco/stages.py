@@ -22,7 +22,7 @@ the loop is compiled, by the class of its first argument -- a ``NamedTuple`` tha
 kind's parameters and its state arrays. A new kind is a ``NamedTuple`` class plus a function
 registered in the seam's table (:data:`PATHS_SENSE`, :data:`PATHS_APPLY`, :data:`PATHS_RECORD`,
 :data:`CONTROLLERS`, :data:`FORCES`, :data:`TERMINATIONS`); the loop is not edited, and it
-compiles only the kinds it runs (:func:`myotendon._jit.select`).
+compiles only the kinds it runs (:func:`myotendon._jit.seam`).
 A kind's function works in the arrays its ``NamedTuple`` holds and must not allocate new ones
 (the time loop is compiled without Numba's reference counting, and Numba refuses to compile an
 allocation there): scratch space belongs in the kind, made when it is built.
@@ -46,10 +46,9 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba.extending import overload
 from numpy.typing import NDArray
 
-from myotendon._jit import STAGE_OPTIONS, kernel, select
+from myotendon._jit import kernel, seam
 from myotendon.mtu import tension
 from myotendon.params import P_F_MAX
 from myotendon.paths.lever import lever_kernel
@@ -180,17 +179,20 @@ FORCES: dict[type, Any] = {}
 TERMINATIONS: dict[type, Any] = {}
 
 
+@seam(PATHS_SENSE, "paths")
 def sense_paths(paths, engine, dt, l_now, l_new):
     """Paths stage: ``l_now`` the length [m] of each muscle's path at ``t_k``, ``l_new`` its
     prediction at ``t_{k+1}`` (``L_k + V_k dt``)."""
     raise TypeError("stages run inside compiled code")
 
 
+@seam(PATHS_SPEED, "paths")
 def path_speeds(paths, engine, v_mtu):
     """Each muscle's path lengthening speed [m/s] now (for controllers and sensors)."""
     raise TypeError("stages run inside compiled code")
 
 
+@seam(PATHS_APPLY, "paths")
 def apply_tension(paths, engine, p, l_new, l_ce):
     """Forces-on-the-body stage: each muscle's tension at ``(l_new, l_ce)`` applied along its path
     for the coming step. Returns the first muscle whose tension is non-finite or above
@@ -198,62 +200,31 @@ def apply_tension(paths, engine, p, l_new, l_ce):
     raise TypeError("stages run inside compiled code")
 
 
+@seam(PATHS_RECORD, "paths")
 def record_paths(paths, engine, rec, row):
     """Record stage of the paths: ``rec.ten[row]`` the lengths, ``rec.arm[row]`` (if recorded)
     the generalized force per newton of tension on each dof [m or 1]."""
     raise TypeError("stages run inside compiled code")
 
 
+@seam(CONTROLLERS, "controller")
 def control(ctrl, k, engine, muscles, state):
     """Sensors-and-control stage: write ``state.u``, the excitations held over step ``k``.
     Returns how many of them were outside [0, 1] before clamping."""
     raise TypeError("stages run inside compiled code")
 
 
+@seam(FORCES, "applied force")
 def apply_forces(forces, engine, k):
     """Other-applied-forces stage: add to ``engine.qfrc_applied`` (cleared before the muscles'
     stage) and set what else MuJoCo integrates (e.g. implicit joint damping)."""
     raise TypeError("stages run inside compiled code")
 
 
+@seam(TERMINATIONS, "termination")
 def check_termination(term, engine, k):
     """Termination stage: the index of the condition that ends the run at step ``k``, or ``-1``."""
     raise TypeError("stages run inside compiled code")
-
-
-@overload(sense_paths, inline="always", jit_options=STAGE_OPTIONS)
-def _sense_paths(paths, engine, dt, l_now, l_new):
-    return select(PATHS_SENSE, paths, "paths")
-
-
-@overload(path_speeds, inline="always", jit_options=STAGE_OPTIONS)
-def _path_speeds(paths, engine, v_mtu):
-    return select(PATHS_SPEED, paths, "paths")
-
-
-@overload(apply_tension, inline="always", jit_options=STAGE_OPTIONS)
-def _apply_tension(paths, engine, p, l_new, l_ce):
-    return select(PATHS_APPLY, paths, "paths")
-
-
-@overload(record_paths, inline="always", jit_options=STAGE_OPTIONS)
-def _record_paths(paths, engine, rec, row):
-    return select(PATHS_RECORD, paths, "paths")
-
-
-@overload(control, inline="always", jit_options=STAGE_OPTIONS)
-def _control(ctrl, k, engine, muscles, state):
-    return select(CONTROLLERS, ctrl, "controller")
-
-
-@overload(apply_forces, inline="always", jit_options=STAGE_OPTIONS)
-def _apply_forces(forces, engine, k):
-    return select(FORCES, forces, "applied force")
-
-
-@overload(check_termination, inline="always", jit_options=STAGE_OPTIONS)
-def _check_termination(term, engine, k):
-    return select(TERMINATIONS, term, "termination")
 
 
 # --- paths: MuJoCo tendons ----------------------------------------------------------------------
