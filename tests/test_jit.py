@@ -3,6 +3,11 @@ Numba compiles for each (counted with Numba's compile events)."""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 from typing import NamedTuple
 
 import numba
@@ -163,12 +168,25 @@ def test_inline_seam_is_typed_once_and_not_compiled_on_its_own():
     assert len(untyped_runs) == 1, listener.passes
 
 
-def test_called_seam_is_compiled_once_for_every_caller():
-    listener, (a, b) = _listen()
-    x, out = np.array([4.0]), np.zeros(1)
-    with a, b:
-        kind = Half()
-        assert _run_halve_again(kind, x, out) == 0 and out[0] == 2.0
-        assert _run_halve(kind, x, out) == 0
-    assert listener.compiled.count("_run_halve") == 1
-    assert listener.compiled.count("_halve") == 1  # one function, called by both loops
+def test_called_seam_is_compiled_once_for_every_caller(tmp_path):
+    # in a fresh process with an empty cache: a called seam's implementation is cached on disk
+    script = """
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import test_jit as t
+listener, (a, b) = t._listen()
+x, out = np.array([4.0]), np.zeros(1)
+with a, b:
+    r1 = int(t._run_halve_again(t.Half(), x, out))
+    r2 = int(t._run_halve(t.Half(), x, out))
+print(json.dumps({"results": [r1, r2, float(out[0])], "compiled": listener.compiled}))
+"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    p = subprocess.run([sys.executable, "-c", script, str(Path(__file__).parent)], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    assert got["results"] == [0, 0, 2.0]
+    assert got["compiled"].count("_run_halve") == 1 and got["compiled"].count("_run_halve_again") == 1
+    assert got["compiled"].count("_halve") == 1  # one function, called by both loops
