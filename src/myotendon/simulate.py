@@ -169,14 +169,20 @@ def n_steps_for(duration: float, dt: float) -> int:
     The one rule for a duration that is not a whole number of steps, in every simulation of the
     package (:func:`simulate`, the coupled MuJoCo runs, the command line): the run takes whole
     steps of ``dt`` and ends at ``n dt``, the first step time at or after ``duration`` (a
-    duration within 1e-9 relative of a whole number of steps counts as that number). So
+    duration within 1e-9 relative, and within a thousandth of a step, of a whole number of
+    steps counts as that number: rounding, never a step dropped from a long run). So
     ``duration = 0.0155`` at ``dt = 0.01`` runs 2 steps, to 0.02 s; the result's
     ``meta["duration"]`` is ``n dt``.
 
     >>> n_steps_for(0.0155, 0.01), n_steps_for(0.3, 0.1), n_steps_for(1e-6, 0.01)
     (2, 3, 1)
+    >>> n_steps_for(3600.0, 1e-9)
+    3600000000000
     """
-    return max(1, math.ceil(duration / dt * (1.0 - 1e-9)))
+    ratio = duration / dt
+    whole = round(ratio)
+    n = whole if abs(ratio - whole) <= min(1e-9 * ratio, 1e-3) else math.ceil(ratio)
+    return max(1, n)
 
 
 def recorded_steps(n_steps: int, every: int) -> NDArray[np.int64]:
