@@ -18,11 +18,11 @@ Methods
 * ``Python euler``: ``python_loop.py``, the same math on scalar floats. It is slow, so it runs at
   1 muscle (the full 0.5 s) and at 100 muscles on the protocol scaled by 0.1 in time (0.05 s).
 
-Figures are ns per muscle-step of CPU time (``time.thread_time``: every method runs on the calling
-thread, and on a shared machine a thread's CPU time grows far less with the others' load than its
-wall time): the median and the minimum over several repeats. Every repeat runs the protocol enough times to last at least ``min_time``; the
-methods of one ``n`` are measured in turn within each repeat, so drift in the machine's load hits
-them alike. The table is printed and written to ``benchmarks/out/kernel.json``.
+Figures are ns per muscle-step of CPU time (``time.thread_time``: every method runs on the
+calling thread, and on a shared machine a thread's CPU time grows far less with the others' load
+than its wall time): the median and the minimum over several repeats. Every repeat runs the
+protocol enough times to last at least ``min_time``; the methods of one ``n`` are measured in
+turn within each repeat, so drift in the machine's load hits them alike. The table is printed and written to ``benchmarks/out/kernel.json``.
 
 Usage: ``python benchmarks/kernel.py`` (about 1-2 min) or ``--quick`` (n = 1 and 100, under 20 s).
 """
@@ -455,7 +455,7 @@ def print_ratios(rat: dict, wall: dict, agree: dict, n_list: list[int]) -> None:
     if any("python_n" in r for r in rat["python_over_c_euler"].values()):
         print("* against the Python loop at the largest n it ran at (its cost per muscle-step is"
               " about the same at any n)")
-    print("\nwall seconds per simulated second (medians)")
+    print("\nCPU seconds per simulated second (medians)")
     rows = (("c_euler_0.1ms", "C euler @ 0.1 ms"), ("implicit_1ms", "our implicit @ 1 ms"))
     for key, text in rows:
         cells = "".join(f"{wall[n][key]:>{width}.3g}" for n in n_list)
