@@ -61,7 +61,8 @@ from numpy.typing import NDArray
 from myotendon.errors import ParameterError
 from myotendon.files import atomic_write
 
-__all__ = ["OsimImport", "PathFidelity", "import_osim", "path_fidelity"]
+__all__ = ["OUTLIER_MM", "OsimImport", "PATH_KINDS", "PathFidelity", "TENDON_TOL_MM", "import_osim",
+           "path_fidelity"]
 
 
 def _opensim():
@@ -129,6 +130,28 @@ class OsimImport:
     couplers: dict[str, tuple[str, Any]] = field(repr=False, default_factory=dict)
     osim_model: Any = field(repr=False, default=None)
     credits: str = ""
+    function_paths: dict[str, Any] = field(default_factory=dict)
+    """Muscle -> its :class:`~myotendon.paths.function.PolynomialPath`, for the muscles whose
+    path is a function of the coordinates (fitted to OpenSim's, :mod:`.osim_fit`); the others
+    run on their MuJoCo tendons."""
+    tendon_fidelity: Any = field(repr=False, default=None)
+    _state: Any = field(repr=False, default=None)
+
+    @property
+    def opensim(self):
+        """OpenSim's Python module."""
+        return _opensim()
+
+    def osim_state(self):
+        """An OpenSim state of :attr:`osim_model` (one, reused)."""
+        if self._state is None:
+            self._state = self.osim_model.initSystem()
+        return self._state
+
+    def sweepable_coordinates(self) -> tuple[str, ...]:
+        """The independent coordinates but the root's translations (which move every path
+        point alike)."""
+        return tuple(c for c in self.coordinates if not _is_free_translation(self, c))
 
     def table_dict(self) -> dict[str, Any]:
         """The muscle table (docs/muscle-tables.md) of the imported model."""
@@ -214,8 +237,23 @@ def _default_state(model):
     return state
 
 
-def import_osim(path: str | os.PathLike[str]) -> OsimImport:
-    """Read ``path`` with OpenSim and convert it (see the module docstring)."""
+PATH_KINDS = ("auto", "tendons", "functions")
+"""How :func:`import_osim` represents the muscle paths: ``"auto"`` a MuJoCo tendon where it
+matches OpenSim's path (:data:`TENDON_TOL_MM`), else a function path; ``"tendons"`` every muscle
+on its MuJoCo tendon; ``"functions"`` every muscle on a function path."""
+
+TENDON_TOL_MM = (0.5, 1.0)
+"""With ``paths="auto"``, a muscle keeps its MuJoCo tendon when it has neither conditional nor
+moving points and the tendon's largest length and moment-arm differences from OpenSim's over
+the fidelity sweep (7 points a coordinate) are within these [mm]."""
+
+
+def import_osim(path: str | os.PathLike[str], paths: str = "auto",
+                progress: bool = False) -> OsimImport:
+    """Read ``path`` with OpenSim and convert it (see the module docstring); ``paths`` one of
+    :data:`PATH_KINDS` (docs/interop.md §3); ``progress`` shows the fits' progress."""
+    if paths not in PATH_KINDS:
+        raise ParameterError(f"paths must be one of {list(PATH_KINDS)}, got {paths!r}")
     osim = _opensim()
     path = Path(path)
     if not path.is_file():
@@ -423,7 +461,39 @@ def import_osim(path: str | os.PathLike[str]) -> OsimImport:
     header = (f"<!-- Imported from {path.name} by myotendon.interop.osim (docs/interop.md).\n"
               f"     {imp.credits} -->\n")
     imp.xml = header + ET.tostring(root, encoding="unicode") + "\n"
+    if paths != "tendons":
+        _fit_functions(imp, paths, progress)
     return imp
+
+
+def _fit_functions(imp: OsimImport, paths: str, progress: bool) -> None:
+    from tqdm import tqdm
+
+    from myotendon.interop.osim_fit import fit_function_path
+
+    names = [m["name"] for m in imp.muscles]
+    if paths == "functions":
+        chosen = names
+    else:
+        fid = path_fidelity(imp, n=7, functions=False)
+        imp.tendon_fidelity = fid
+        structural = {nm for nm in names
+                      if any(("conditional point" in x or "moving point" in x)
+                             for x in imp.notes.get(nm, []))}
+        chosen = [nm for i, nm in enumerate(names)
+                  if nm in structural or fid.max_length_mm[i] > TENDON_TOL_MM[0]
+                  or fid.max_arm_mm[i] > TENDON_TOL_MM[1]]
+    for nm in tqdm(chosen, desc="fitting function paths", disable=not progress):
+        fp = fit_function_path(imp, nm)
+        imp.function_paths[nm] = fp
+        fit = fp.fit
+        imp.notes.setdefault(nm, []).append(
+            f"function path over {', '.join(fp.coordinates)} (degree {fp.degree}, "
+            f"{fp.coef.shape[0]} cells, {fit['samples']} OpenSim samples, largest residual "
+            f"{1e3 * fit['max_length_residual_m']:.3g} mm in length, "
+            f"{1e3 * fit['max_slope_residual_m']:.3g} mm in moment arm"
+            + (f", {fit['outliers_left_out']} OpenSim outliers left out"
+               if fit.get("outliers_left_out") else "") + ")")
 
 
 def _credits(model) -> str:
@@ -595,9 +665,11 @@ def _closest_segment(model, state, points, wo, elements, osim, pw) -> int | None
 @dataclass(frozen=True)
 class PathFidelity:
     """Lengths and moment arms of the imported paths against OpenSim's: per muscle the largest
-    and RMS absolute length difference [mm] and the largest moment-arm difference [mm] over every
-    sweep (each coordinate over its range, the others at a few poses); ``wraps``: the path has
-    wrap objects in OpenSim."""
+    and RMS absolute length difference [mm] and moment-arm difference [mm] over every sweep
+    (each coordinate over its range, the others at a few poses); ``wraps``: the path has wrap
+    objects in OpenSim; ``kinds``: ``"tendon"`` (a MuJoCo spatial tendon) or ``"function"``
+    (:attr:`OsimImport.function_paths`); ``osim_outliers``: poses left out because OpenSim's
+    own length there is an isolated outlier (:data:`OUTLIER_MM`)."""
 
     names: tuple[str, ...]
     wraps: tuple[bool, ...]
@@ -606,11 +678,26 @@ class PathFidelity:
     max_arm_mm: NDArray[np.float64]
     rms_arm_mm: NDArray[np.float64]
     n_poses: int
+    kinds: tuple[str, ...] = ()
+    osim_outliers: NDArray[np.int64] | None = None
 
     def table(self) -> dict[str, NDArray]:
-        return {"muscle": np.array(self.names), "wraps": np.array(self.wraps),
-                "max_length_mm": self.max_length_mm, "rms_length_mm": self.rms_length_mm,
-                "max_moment_arm_mm": self.max_arm_mm, "rms_moment_arm_mm": self.rms_arm_mm}
+        out = {"muscle": np.array(self.names), "wraps": np.array(self.wraps)}
+        if self.kinds:
+            out["path"] = np.array(self.kinds)
+        out.update({"max_length_mm": self.max_length_mm, "rms_length_mm": self.rms_length_mm,
+                    "max_moment_arm_mm": self.max_arm_mm, "rms_moment_arm_mm": self.rms_arm_mm})
+        if self.osim_outliers is not None:
+            out["opensim_outliers"] = self.osim_outliers
+        return out
+
+
+OUTLIER_MM = 1.0
+"""A pose is an outlier of OpenSim's own path when OpenSim's length there differs by more than
+this [mm] from the mean of its lengths a hair to either side along the swept coordinate
+(1e-4 of its range), while those two agree within half of it: OpenSim's wrapping now and then
+returns such isolated lengths (arm26's BIClong). Such poses are left out of the fidelity of that
+muscle, and counted."""
 
 
 def _sweep_poses(imp: OsimImport, n: int, others: tuple[float, ...]):
@@ -639,11 +726,16 @@ def _is_free_translation(imp: OsimImport, c: str) -> bool:
 
 
 def path_fidelity(imp: OsimImport, mj_model=None, n: int = 11,
-                  others: tuple[float, ...] = (0.25, 0.75), h: float = 1e-5) -> PathFidelity:
-    """Compare MuJoCo's tendon lengths and moment arms (``-dL/dq`` by central differences,
-    through the coupled joints) with OpenSim's (``getLength``, ``computeMomentArm``) on the
-    poses of each coordinate's sweep (``n`` points over its range, the other coordinates at
-    their defaults and at the fractions ``others`` of their ranges)."""
+                  others: tuple[float, ...] = (0.25, 0.75), h: float = 1e-5, *,
+                  functions: bool = True) -> PathFidelity:
+    """Compare the imported paths' lengths and moment arms with OpenSim's (``getLength``,
+    ``computeMomentArm``) on the poses of each coordinate's sweep (``n`` points over its range,
+    the other coordinates at their defaults and at the fractions ``others`` of their ranges).
+
+    A muscle on a MuJoCo tendon: MuJoCo's ``ten_length`` and ``-dL/dq`` by central differences
+    (step ``h``) through the coupled joints; a muscle with a function path (and ``functions``):
+    the function and its analytic ``-dl/dq``. Poses where OpenSim's own length is an isolated
+    outlier (:data:`OUTLIER_MM`) are left out of that muscle's numbers and counted."""
     import mujoco
 
     osim = _opensim()
@@ -651,8 +743,9 @@ def path_fidelity(imp: OsimImport, mj_model=None, n: int = 11,
         mj_model = mujoco.MjModel.from_xml_string(imp.xml)
     d = mujoco.MjData(mj_model)
     model = imp.osim_model
-    state = model.initSystem()
+    state = imp.osim_state()
     names = tuple(m["name"] for m in imp.muscles)
+    fpaths = imp.function_paths if functions else {}
     tid = [mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_TENDON, nm) for nm in names]
     jadr = [int(mj_model.jnt_qposadr[mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j.name)])
             for j in imp.joints]
@@ -665,22 +758,43 @@ def path_fidelity(imp: OsimImport, mj_model=None, n: int = 11,
         mujoco.mj_fwdPosition(mj_model, d)
         return d.ten_length[tid].copy()
 
-    dl, da = [], []
-    for c, pose in _sweep_poses(imp, n, others):
-        values = imp.coordinate_values(pose)
-        for k, v in values.items():
+    def osim_lengths(pose):
+        for k, v in imp.coordinate_values(pose).items():
             coord_set.get(k).setValue(state, v, False)
         model.realizePosition(state)
-        l_os = np.array([m.getLength(state) for m in osim_muscles])
+        return np.array([m.getLength(state) for m in osim_muscles])
+
+    dl, da, outlier = [], [], []
+    for c, pose in _sweep_poses(imp, n, others):
+        l_os = osim_lengths(pose)
         arm_os = np.array([m.computeMomentArm(state, coord_set.get(c)) for m in osim_muscles])
         l_mj = mj_lengths(pose)
         up, down = dict(pose), dict(pose)
         up[c] += h
         down[c] -= h
         arm_mj = -(mj_lengths(up) - mj_lengths(down)) / (2 * h)
-        dl.append(l_mj - l_os)
-        da.append(arm_mj - arm_os)
+        for i, nm in enumerate(names):
+            if nm in fpaths:
+                fp = fpaths[nm]
+                lf, gf = fp.evaluate([[pose[k] for k in fp.coordinates]])
+                l_mj[i] = lf[0]
+                arm_mj[i] = -gf[0, fp.coordinates.index(c)] if c in fp.coordinates else 0.0
+        err = np.abs(l_mj - l_os) * 1e3
+        bad = np.zeros(len(names), dtype=bool)
+        if np.any(err > OUTLIER_MM):
+            lo, hi = imp.ranges[c]
+            a, b = dict(pose), dict(pose)
+            a[c] -= 1e-4 * (hi - lo)
+            b[c] += 1e-4 * (hi - lo)
+            la, lb = osim_lengths(a), osim_lengths(b)
+            bad = ((np.abs(l_os - 0.5 * (la + lb)) * 1e3 > OUTLIER_MM)
+                   & (np.abs(la - lb) * 1e3 < 0.5 * OUTLIER_MM))
+        dl.append(np.where(bad, np.nan, l_mj - l_os))
+        da.append(np.where(bad, np.nan, arm_mj - arm_os))
+        outlier.append(bad)
     dl, da = np.abs(np.array(dl)) * 1e3, np.abs(np.array(da)) * 1e3
     wraps = tuple(imp.wraps[nm] for nm in names)
-    return PathFidelity(names, wraps, dl.max(axis=0), np.sqrt((dl ** 2).mean(axis=0)),
-                        da.max(axis=0), np.sqrt((da ** 2).mean(axis=0)), len(dl))
+    kinds = tuple("function" if nm in fpaths else "tendon" for nm in names)
+    return PathFidelity(names, wraps, np.nanmax(dl, axis=0), np.sqrt(np.nanmean(dl ** 2, axis=0)),
+                        np.nanmax(da, axis=0), np.sqrt(np.nanmean(da ** 2, axis=0)), len(dl),
+                        kinds, np.array(outlier).sum(axis=0))
