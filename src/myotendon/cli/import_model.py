@@ -17,7 +17,8 @@ from myotendon.cli.policy import command
 
 __all__ = ["EXAMPLE", "FILES", "import_model"]
 
-FILES = ("*.xml", "*_muscles.toml", "report.txt", "fidelity.csv", "fidelity.png")
+FILES = ("*.xml", "*_muscles.toml", "*_paths.json", "report.txt", "fidelity.csv",
+         "fidelity.png")
 """What the command writes into --out (globs)."""
 
 EXAMPLE = "elbow_mj_muscles"
@@ -37,8 +38,9 @@ elbow_mj_muscles, a shipped MJCF example.
 
 \b
 Writes into DIR: NAME.xml (the MuJoCo model; for an MJCF file a copy of it), NAME_muscles.toml
-(the muscle table, to edit; load both with myotendon.mujoco.load or 'myotendon run NAME.xml
---muscles NAME_muscles.toml'), report.txt (every approximation, fallback and clip, and why),
+(the muscle table, to edit), for .osim NAME_paths.json (the function paths of the muscles
+MuJoCo's tendons cannot reproduce; load the three with myotendon.interop.osim_model.load_osim),
+report.txt (every approximation, fallback and clip, and why),
 fidelity.csv and fidelity.png: for .osim, muscle-tendon lengths and moment arms against
 OpenSim's over each coordinate's range; for MJCF, each converted muscle's static force at full
 activation and passive against MuJoCo's, in F_max.
@@ -66,7 +68,7 @@ def import_model(model: Path, points: int, out: Path, overwrite: bool) -> None:
         from myotendon.interop.osim import import_osim, path_fidelity
         from myotendon.viz.interop import plot_path_fidelity
 
-        imp = import_osim(model)
+        imp = import_osim(model, progress=True)
         fid = path_fidelity(imp, n=points)
         report = [f"{model.name}: {len(imp.muscles)} muscles, coordinates "
                   f"{', '.join(imp.coordinates)}"]
@@ -75,8 +77,9 @@ def import_model(model: Path, points: int, out: Path, overwrite: bool) -> None:
         fig = plot_path_fidelity(fid, f"{model.stem}: ")
         with writing(out):
             paths = list(imp.write(out, model.stem))
-            rows = [(n, "yes" if w else "no", a, b, c) for n, w, a, b, c in zip(
-                fid.names, fid.wraps, fid.max_length_mm, fid.rms_length_mm, fid.max_arm_mm)]
+            rows = [(n, "yes" if w else "no", k, a, b, c, e) for n, w, k, a, b, c, e in zip(
+                fid.names, fid.wraps, fid.kinds, fid.max_length_mm, fid.rms_length_mm,
+                fid.max_arm_mm, fid.rms_arm_mm)]
             paths += write_table_csv(out / "fidelity.csv", fid.table(),
                                      {"max_length_mm": "mm", "rms_length_mm": "mm",
                                       "max_moment_arm_mm": "mm", "rms_moment_arm_mm": "mm"},
@@ -84,7 +87,8 @@ def import_model(model: Path, points: int, out: Path, overwrite: bool) -> None:
             paths.append(save_figure(fig, out / "fidelity.png"))
             atomic_write(out / "report.txt", "\n".join(report) + "\n")
             paths.append(out / "report.txt")
-        print_table(["muscle", "wraps", "max dL [mm]", "RMS dL [mm]", "max d arm [mm]"], rows)
+        print_table(["muscle", "wraps", "path", "max dL [mm]", "RMS dL [mm]", "max d arm [mm]",
+                     "RMS d arm [mm]"], rows)
         written(paths, out)
         return
 

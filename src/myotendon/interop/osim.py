@@ -176,8 +176,10 @@ class OsimImport:
         return np.array([j.function.calcValue(osim.Vector([values[j.coordinate]])) - j.value0
                          for j in self.joints]) * np.array([j.sign for j in self.joints])
 
-    def write(self, folder: str | os.PathLike[str], stem: str | None = None) -> tuple[Path, Path]:
-        """Write ``<stem>.xml`` and ``<stem>_muscles.toml`` into ``folder`` (atomically)."""
+    def write(self, folder: str | os.PathLike[str], stem: str | None = None) -> tuple[Path, ...]:
+        """Write ``<stem>.xml``, ``<stem>_muscles.toml`` and, when some muscles have function
+        paths, ``<stem>_paths.json`` into ``folder`` (atomically); load them with
+        :func:`myotendon.interop.osim_model.load_osim`."""
         from myotendon.interop.mjmuscles import _toml_str
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -194,7 +196,23 @@ class OsimImport:
             for k, v in m.items():
                 lines.append(f"{k} = {_toml_str(v) if isinstance(v, str) else repr(float(v))}")
         atomic_write(toml_path, "\n".join(lines) + "\n")
-        return xml_path, toml_path
+        if not self.function_paths:
+            return xml_path, toml_path
+        from myotendon.interop.osim_model import write_paths
+        return xml_path, toml_path, write_paths(folder / f"{stem}_paths.json",
+                                                self.function_paths, Path(self.source).name)
+
+    def load(self):
+        """This import as an :class:`~myotendon.interop.osim_model.OsimModel` (MuJoCo model,
+        muscle table and function paths), without writing files."""
+        import mujoco
+
+        from myotendon.interop.osim_model import OsimModel
+        from myotendon.mujoco.model import load_spec
+        from myotendon.mujoco.table import table_from_dict
+        base = load_spec(mujoco.MjSpec.from_string(self.xml),
+                         table_from_dict(self.table_dict(), Path(self.source).name), self.source)
+        return OsimModel(base, self.function_paths)
 
 
 def _param(mu, osim) -> tuple[dict[str, float], list[str]]:

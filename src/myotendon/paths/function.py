@@ -32,7 +32,7 @@ both in metres. :func:`function_path_kernel` is the one place the function is ev
 
 >>> import numpy as np
 >>> q = np.linspace(-1.0, 1.0, 21)[:, None]
->>> path = fit_polynomial_path(("knee",), [np.array([-1.0, 1.0])], 3, q,
+>>> path = fit_polynomial_path(("knee",), [np.array([-1.0, 1.0])], 7, q,
 ...                            0.3 + 0.04 * np.sin(q[:, 0]), 0.04 * np.cos(q))
 >>> length, dl_dq = path.evaluate([[0.5]])
 >>> round(float(length[0]), 5), round(float(dl_dq[0, 0]), 4)
@@ -92,72 +92,78 @@ def chebyshev_basis(x: ArrayLike, degree: int) -> tuple[NDArray[np.float64], NDA
 
 
 @kernel(inline="always")
-def function_path_kernel(q, brk, brk0, expo, coef, T, dT, grad):
-    """Length [m] of one function path at coordinates ``q`` (its ``d`` values), writing
-    ``grad[:d]`` = ``dl/dq`` [m per rad or m].
+def function_path_kernel(qpos, qpos_adr, c_from, n_c, brk, brk0, expo, t_from, n_t, coef,
+                         cell_from, degree, T, dT, grad):
+    """Length [m] of one function path, writing ``grad[:n_c]`` = ``dl/dq`` [m per rad or m].
 
-    ``brk[brk0[k]:brk0[k + 1]]`` are coordinate ``k``'s breaks (ascending, first and last the
-    range's ends); ``coef`` is ``(n_cells, >= n_terms)``, the cells in C order over the
-    coordinates' intervals; ``expo`` ``(n_terms, >= d)`` the terms' exponents; ``T``, ``dT``
-    ``(>= d, >= degree + 1)`` and ``grad`` scratch. Beyond a range's end the length continues
-    linearly (module docstring).
+    Its coordinate ``k < n_c`` is ``qpos[qpos_adr[c_from + k]]``, with breaks
+    ``brk[brk0[c_from + k]:brk0[c_from + k + 1]]`` (ascending, first and last the range's ends);
+    its terms are rows ``t_from .. t_from + n_t - 1`` of ``expo`` (exponents) and its cells rows
+    ``cell_from ..`` of ``coef`` (C order over the coordinates' intervals; term ``t`` in column
+    ``t - t_from``); ``T``, ``dT`` ``(>= n_c, >= degree + 1)`` and ``grad`` are scratch. Beyond
+    a range's end the length continues linearly (module docstring). Several paths share the
+    arrays through the offsets, so the coupled loop needs no slices.
     """
-    d = brk0.shape[0] - 1
-    deg = T.shape[1] - 1
     cell = 0
-    for k in range(d):
-        a0 = brk[brk0[k]]
-        n_int = brk0[k + 1] - brk0[k] - 1
-        b_end = brk[brk0[k + 1] - 1]
-        qc = min(max(q[k], a0), b_end)
+    for k in range(n_c):
+        c = c_from + k
+        b0 = brk0[c]
+        n_int = brk0[c + 1] - b0 - 1
+        lo = brk[b0]
+        hi = brk[b0 + n_int]
+        qc = min(max(qpos[qpos_adr[c]], lo), hi)
         i = 0
-        while i < n_int - 1 and qc >= brk[brk0[k] + i + 1]:
+        while i < n_int - 1 and qc >= brk[b0 + i + 1]:
             i += 1
-        a = brk[brk0[k] + i]
-        b = brk[brk0[k] + i + 1]
-        s = 2.0 / (b - a)
+        a = brk[b0 + i]
+        s = 2.0 / (brk[b0 + i + 1] - a)
         x = (qc - a) * s - 1.0
         cell = cell * n_int + i
         T[k, 0] = 1.0
         dT[k, 0] = 0.0
-        if deg >= 1:
+        if degree >= 1:
             T[k, 1] = x
             dT[k, 1] = s
-        for n in range(1, deg):
+        for n in range(1, degree):
             T[k, n + 1] = 2.0 * x * T[k, n] - T[k, n - 1]
             dT[k, n + 1] = 2.0 * s * T[k, n] + 2.0 * x * dT[k, n] - dT[k, n - 1]
         grad[k] = 0.0
     value = 0.0
-    for t in range(expo.shape[0]):
-        c = coef[cell, t]
-        if c == 0.0:
+    row = cell_from + cell
+    for t in range(n_t):
+        coefficient = coef[row, t]
+        if coefficient == 0.0:
             continue
+        e = t_from + t
         prod = 1.0
-        for k in range(d):
-            prod *= T[k, expo[t, k]]
-        value += c * prod
-        for k in range(d):
-            part = c * dT[k, expo[t, k]]
-            for j in range(d):
+        for k in range(n_c):
+            prod *= T[k, expo[e, k]]
+        value += coefficient * prod
+        for k in range(n_c):
+            part = coefficient * dT[k, expo[e, k]]
+            for j in range(n_c):
                 if j != k:
-                    part *= T[j, expo[t, j]]
+                    part *= T[j, expo[e, j]]
             grad[k] += part
-    for k in range(d):
-        qk = q[k]
-        lo = brk[brk0[k]]
-        hi = brk[brk0[k + 1] - 1]
-        if qk > hi:
-            value += grad[k] * (qk - hi)
-        elif qk < lo:
-            value += grad[k] * (qk - lo)
+    for k in range(n_c):
+        c = c_from + k
+        q = qpos[qpos_adr[c]]
+        lo = brk[brk0[c]]
+        hi = brk[brk0[c + 1] - 1]
+        if q > hi:
+            value += grad[k] * (q - hi)
+        elif q < lo:
+            value += grad[k] * (q - lo)
     return value
 
 
 @kernel
-def _evaluate_many(q, brk, brk0, expo, coef, T, dT, grad, out_l, out_g):
+def _evaluate_many(q, adr, brk, brk0, expo, coef, degree, T, dT, grad, out_l, out_g):
+    d = q.shape[1]
     for r in range(q.shape[0]):
-        out_l[r] = function_path_kernel(q[r], brk, brk0, expo, coef, T, dT, grad)
-        for k in range(q.shape[1]):
+        out_l[r] = function_path_kernel(q[r], adr, 0, d, brk, brk0, expo, 0, expo.shape[0],
+                                        coef, 0, degree, T, dT, grad)
+        for k in range(d):
             out_g[r, k] = grad[k]
 
 
@@ -209,9 +215,9 @@ class PolynomialPath:
         brk, brk0 = self.flat_breaks
         T = np.empty((d, self.degree + 1))
         out_l, out_g = np.empty(q.shape[0]), np.empty(q.shape)
-        _evaluate_many(q, brk, brk0, np.ascontiguousarray(self.exponents),
-                       np.ascontiguousarray(self.coef), T, np.empty_like(T), np.empty(d),
-                       out_l, out_g)
+        _evaluate_many(q, np.arange(d, dtype=np.int64), brk, brk0,
+                       np.ascontiguousarray(self.exponents), np.ascontiguousarray(self.coef),
+                       self.degree, T, np.empty_like(T), np.empty(d), out_l, out_g)
         return out_l, out_g
 
     def to_dict(self) -> dict[str, Any]:
