@@ -15,8 +15,10 @@ those coordinates' ranges, as OpenSim's own ``PolynomialPathFitter`` does for it
   point of the path switches on or off (there the moment arm jumps and the length has a kink:
   a cell boundary reproduces it, one polynomial could not), and where OpenSim's length itself
   jumps (a wrap object engaging at once: arm26's TRIlong by 8 mm at a shoulder elevation of
-  2.53 rad), so that the function jumps there as OpenSim's path does rather than smearing the
-  jump over its neighbourhood;
+  2.53 rad) or its moment arm jumps (a wrap that starts to touch), so that the function jumps
+  or bends there as OpenSim's path does rather than smearing it over its neighbourhood (found
+  along each coordinate with the others at their defaults: where the place moves with another
+  coordinate, the cell boundary catches it only near there);
 - **samples**: Chebyshev-Lobatto points in each interval, :data:`GRID` per interval by number
   of coordinates (each interval at most :data:`MAX_INTERVAL` long), their full tensor grid; at each, OpenSim's ``getLength`` and
   ``computeMomentArm`` for each spanned coordinate (the coupled coordinates set through their
@@ -33,7 +35,7 @@ from numpy.typing import NDArray
 
 from myotendon.paths.function import PolynomialPath, fit_polynomial_path
 
-__all__ = ["DEGREE", "GRID", "JUMP_TOL", "MAX_INTERVAL", "SPAN_TOL", "breaks_of", "fit_function_path", "osim_samples",
+__all__ = ["DEGREE", "GRID", "JUMP_TOL", "KINK_TOL", "MAX_INTERVAL", "SPAN_TOL", "breaks_of", "fit_function_path", "osim_samples",
            "spanned_coordinates"]
 
 SPAN_TOL = 1e-6
@@ -75,16 +77,17 @@ def spanned_coordinates(imp: Any, muscle: str, n: int = 201
                         ) -> tuple[tuple[str, ...], dict[str, list[float]]]:
     """The independent coordinates along which OpenSim's length of ``muscle`` changes by more
     than :data:`SPAN_TOL` (module docstring), in the model's order, and for each the values at
-    which OpenSim's length jumps (:func:`_jumps`), each coordinate swept over ``n`` points with
-    the others at their defaults."""
+    which OpenSim's length or moment arm jumps (:func:`_jumps`), each coordinate swept over
+    ``n`` points with the others at their defaults."""
     out, jumps = [], {}
     for c in imp.sweepable_coordinates():
         lo, hi = imp.ranges[c]
         xs = np.linspace(lo, hi, n)
-        lengths, _ = osim_evaluate(imp, muscle, [{c: float(x)} for x in xs])
+        lengths, arms = osim_evaluate(imp, muscle, [{c: float(x)} for x in xs], (c,))
         if np.ptp(lengths) > SPAN_TOL:
             out.append(c)
-            jumps[c] = _jumps(imp, muscle, c, xs, lengths)
+            jumps[c] = sorted(_jumps(imp, muscle, c, xs, lengths, None, JUMP_TOL)
+                              + _jumps(imp, muscle, c, xs, arms[:, 0], c, KINK_TOL))
     return tuple(out), jumps
 
 
@@ -92,24 +95,35 @@ JUMP_TOL = 1e-3
 """A step of OpenSim's length by more than this [m] between two sweep points, and more than ten
 times the steps beside it, is a jump of the path (a wrap that engages or lets go at once)."""
 
+KINK_TOL = 5e-3
+"""A step of OpenSim's moment arm by more than this [m] between two sweep points, and more than
+ten times the steps beside it, is a kink of the path (a wrap that starts to touch: arm26's
+BIClong, whose moment arm about the shoulder jumps from -11 to +18 mm near -1.39 rad)."""
 
-def _jumps(imp: Any, muscle: str, c: str, xs: NDArray, lengths: NDArray) -> list[float]:
-    """Where OpenSim's length of ``muscle`` jumps along ``c`` (bisected to 1e-7 of the range)."""
-    steps = np.abs(np.diff(lengths))
+
+def _jumps(imp: Any, muscle: str, c: str, xs: NDArray, values: NDArray, arm_of: str | None,
+           tol: float) -> list[float]:
+    """Where ``values`` (OpenSim's length of ``muscle``, or its moment arm about ``arm_of``)
+    jump along ``c`` (bisected to 1e-7 of the range). An isolated outlier (a step there and
+    back) is not a jump."""
+    steps = np.diff(values)
+    size = np.abs(steps)
     out = []
     for i in range(steps.size):
-        beside = np.concatenate([steps[max(0, i - 2):i], steps[i + 1:i + 3]])
-        if steps[i] > JUMP_TOL and steps[i] > 10.0 * np.max(beside, initial=0.0):
-            a, b = float(xs[i]), float(xs[i + 1])
-            la = lengths[i]
-            while b - a > 1e-7 * (xs[-1] - xs[0]):
-                m = 0.5 * (a + b)
-                lm = osim_evaluate(imp, muscle, [{c: m}])[0][0]
-                if abs(lm - la) < 0.5 * steps[i]:
-                    a = m
-                else:
-                    b = m
-            out.append(0.5 * (a + b))
+        beside = np.concatenate([size[max(0, i - 2):i], size[i + 1:i + 3]])
+        if not (size[i] > tol and size[i] > 10.0 * np.max(beside, initial=0.0)):
+            continue
+        a, b = float(xs[i]), float(xs[i + 1])
+        va = values[i]
+        while b - a > 1e-7 * (xs[-1] - xs[0]):
+            m = 0.5 * (a + b)
+            length, arm = osim_evaluate(imp, muscle, [{c: m}], (arm_of,) if arm_of else ())
+            vm = arm[0, 0] if arm_of else length[0]
+            if abs(vm - va) < 0.5 * size[i]:
+                a = m
+            else:
+                b = m
+        out.append(0.5 * (a + b))
     return out
 
 
