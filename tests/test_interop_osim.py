@@ -48,9 +48,12 @@ def test_arm26_paths_match_opensim(arm26):
     # wrapping over the elbow cylinder: within the 3 mm goal
     for name in ("TRIlat", "TRImed", "BRA"):
         assert fid.wraps[i[name]] and fid.max_length_mm[i[name]] < 3.0
-    # the ellipsoid wraps approximated by spheres, reported
+    # the ellipsoid wraps approximated by spheres in the tendons, reported; those two muscles
+    # run on function paths fitted to OpenSim's (tests/test_osim_function_paths.py)
     assert any("sphere" in n for n in imp.notes["BIClong"])
     assert any("dropped" in n for n in imp.notes["TRIlong"])
+    assert fid.kinds == ("function", "tendon", "tendon", "function", "tendon", "tendon")
+    assert all(fid.max_length_mm < 3.0)
     assert np.all(np.isfinite(fid.max_length_mm)) and fid.n_poses == 2 * 3 * 9
 
 
@@ -75,9 +78,12 @@ def test_leg_coupled_knee_and_fixed_paths(leg):
     i = _by_name(fid)
     for name in ("bifemlh_r", "bifemsh_r", "glut_max2_r", "soleus_r", "tib_ant_r"):
         assert fid.max_length_mm[i[name]] < 1.0 and fid.max_arm_mm[i[name]] < 1.0
-    # conditional and moving points are approximations, reported per muscle
+    # conditional and moving points: approximations in the tendons, reported per muscle; the
+    # muscles with them run on function paths, within 1 mm of OpenSim's
     assert any("moving point" in n for n in imp.notes["rect_fem_r"])
     assert any("conditional point" in n for n in imp.notes["med_gas_r"])
+    assert any("function path" in n for n in imp.notes["med_gas_r"])
+    assert np.all(fid.max_length_mm < 1.0) and np.all(fid.max_arm_mm < 1.0)
     # the coupled joints follow OpenSim's functions through MuJoCo's equality constraints
     # (residuals within the quartic fit's reported error: 0.3 mm, 0.022 rad for the patella)
     d = mujoco.MjData(m)
@@ -118,7 +124,10 @@ def test_gait10dof18musc_imports_and_fixed_paths_match():
     i = _by_name(fid)
     assert len(fid.names) == 18
     for name in ("hamstrings_r", "bifemsh_l", "glut_max_r", "soleus_l", "tib_ant_r"):
-        assert fid.max_length_mm[i[name]] < 1.0
+        assert fid.max_length_mm[i[name]] < 1.0 and fid.kinds[i[name]] == "tendon"
+    # no path of this model wraps: every one within 1 mm, the function paths included
+    assert not any(fid.wraps) and fid.kinds.count("function") == 8
+    assert np.all(fid.max_length_mm < 1.0) and np.all(fid.max_arm_mm < 1.0)
 
 
 def test_cli_import_osim_and_mjcf(tmp_path):
@@ -131,11 +140,16 @@ def test_cli_import_osim_and_mjcf(tmp_path):
     r = runner.invoke(main, ["import", str(model_file("arm26")), "--points", "5",
                              "--out", str(tmp_path / "arm")])
     assert r.exit_code == 0, r.output
-    for f in ("arm26.xml", "arm26_muscles.toml", "report.txt", "fidelity.csv", "fidelity.png"):
+    for f in ("arm26.xml", "arm26_muscles.toml", "arm26_paths.json", "report.txt",
+              "fidelity.csv", "fidelity.png"):
         assert (tmp_path / "arm" / f).is_file()
     import myotendon.mujoco as mm
     model = mm.load(tmp_path / "arm" / "arm26.xml", tmp_path / "arm" / "arm26_muscles.toml")
     assert model.n_muscles == 6
+    from myotendon.interop.osim_model import load_osim
+    assert sorted(load_osim(tmp_path / "arm" / "arm26.xml").function_paths) == ["BIClong",
+                                                                                 "TRIlong"]
+    assert "function" in (tmp_path / "arm" / "fidelity.csv").read_text()
     r = runner.invoke(main, ["import", str(mujoco_example()), "--points", "5",
                              "--out", str(tmp_path / "elbow")])
     assert r.exit_code == 0, r.output

@@ -70,19 +70,24 @@ def import_model(model: Path, points: int, out: Path, overwrite: bool) -> None:
 
         imp = import_osim(model, progress=True)
         fid = path_fidelity(imp, n=points)
+        tendons = path_fidelity(imp, n=points, functions=False) if imp.function_paths else fid
         report = [f"{model.name}: {len(imp.muscles)} muscles, coordinates "
                   f"{', '.join(imp.coordinates)}"]
         for key, lines in imp.notes.items():
             report += [f"{key}: {line}" for line in lines]
-        fig = plot_path_fidelity(fid, f"{model.stem}: ")
+        fig = plot_path_fidelity(fid, f"{model.stem}: ", before=tendons)
         with writing(out):
             paths = list(imp.write(out, model.stem))
             rows = [(n, "yes" if w else "no", k, a, b, c, e) for n, w, k, a, b, c, e in zip(
                 fid.names, fid.wraps, fid.kinds, fid.max_length_mm, fid.rms_length_mm,
                 fid.max_arm_mm, fid.rms_arm_mm)]
-            paths += write_table_csv(out / "fidelity.csv", fid.table(),
+            columns = {**fid.table(), "tendon_max_length_mm": tendons.max_length_mm,
+                       "tendon_max_moment_arm_mm": tendons.max_arm_mm}
+            paths += write_table_csv(out / "fidelity.csv", columns,
                                      {"max_length_mm": "mm", "rms_length_mm": "mm",
-                                      "max_moment_arm_mm": "mm", "rms_moment_arm_mm": "mm"},
+                                      "max_moment_arm_mm": "mm", "rms_moment_arm_mm": "mm",
+                                      "tendon_max_length_mm": "mm",
+                                      "tendon_max_moment_arm_mm": "mm"},
                                      title=f"{model.name} against OpenSim, {fid.n_poses} poses")
             paths.append(save_figure(fig, out / "fidelity.png"))
             atomic_write(out / "report.txt", "\n".join(report) + "\n")

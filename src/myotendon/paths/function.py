@@ -91,7 +91,7 @@ def chebyshev_basis(x: ArrayLike, degree: int) -> tuple[NDArray[np.float64], NDA
     return T, dT
 
 
-@kernel(inline="always")
+@kernel
 def function_path_kernel(qpos, qpos_adr, c_from, n_c, brk, brk0, expo, t_from, n_t, coef,
                          cell_from, degree, T, dT, grad):
     """Length [m] of one function path, writing ``grad[:n_c]`` = ``dl/dq`` [m per rad or m].
@@ -263,7 +263,8 @@ def fit_polynomial_path(coordinates: Sequence[str], breaks: Sequence[ArrayLike],
     """Fit a :class:`PolynomialPath` to sampled lengths ``length`` ``(n,)`` [m] at coordinates
     ``q`` ``(n, d)``, and to ``dl_dq`` ``(n, d)`` [m per unit] (rows weighted by
     ``slope_weight``) where given: linear least squares per cell, on the samples inside it (a
-    sample on a break belongs to both cells). Each cell needs more samples than terms.
+    sample within 1e-6 of a cell's width of a break belongs to both cells: where the slope
+    jumps at a break, sample each side a little off it). Each cell needs more rows than terms.
     """
     coordinates = tuple(coordinates)
     d = len(coordinates)

@@ -65,30 +65,50 @@ def plot_conversion_fidelity(fid: Any, title: str = ""):
     return fig
 
 
-def plot_path_fidelity(fid: Any, title: str = ""):
+def plot_path_fidelity(fid: Any, title: str = "", before: Any = None):
     """Per muscle: the largest length difference [mm] to OpenSim over each sweep, and the
-    largest moment-arm difference [mm], as bars (see :mod:`myotendon.interop.osim`)."""
+    largest moment-arm difference [mm], as bars (see :mod:`myotendon.interop.osim`); hatched
+    bars are function paths, and ``before`` (the same check with every muscle on its MuJoCo
+    tendon) marks where those muscles' tendons were."""
     names = list(fid.names)
     y = np.arange(len(names))
+    kinds = list(fid.kinds) if fid.kinds else ["tendon"] * len(names)
     with style():
-        fig = figure(7.0, 0.9 + 0.22 * len(names))
+        fig = figure(7.0, 1.1 + 0.22 * len(names))
         ax1, ax2 = fig.subplots(1, 2, sharey=True)
         colors = ["C1" if w else "C0" for w in fid.wraps]
-        ax1.barh(y, fid.max_length_mm, color=colors)
+        hatches = ["////" if k == "function" else "" for k in kinds]
+        panels = ((ax1, fid.max_length_mm, None if before is None else before.max_length_mm),
+                  (ax2, fid.max_arm_mm, None if before is None else before.max_arm_mm))
+        for ax, vals, old in panels:
+            bars = ax.barh(y, vals, color=colors, edgecolor="white", lw=0.0)
+            for bar, h in zip(bars, hatches):
+                bar.set_hatch(h)
+            top = float(np.max(vals))
+            if old is not None:
+                sel = [k for k in range(len(names)) if kinds[k] == "function"]
+                ax.scatter(old[sel], y[sel], marker="o", s=14, facecolors="none",
+                           edgecolors="0.25", lw=0.8, zorder=3,
+                           label="as a MuJoCo tendon" if ax is ax2 else None)
+                for k in sel:
+                    ax.plot([vals[k], old[k]], [k, k], color="0.6", lw=0.6, zorder=2)
+                top = max(top, float(np.max(old[sel]))) if sel else top
+            ax.axvline(1.0, color="0.4", lw=0.8, ls="--")
+            ax.axvline(3.0, color="0.4", lw=0.8, ls=":")
+            ax.set_xscale("symlog", linthresh=0.01)
+            ax.set_xlim(0.0, 10 ** math.ceil(math.log10(max(10.0, top * 3))))
+            for k, v in enumerate(vals):
+                ax.text(max(v, 0.0) * 1.1 + 0.002, k - 0.25, f"{v:.2g}", va="center",
+                        fontsize=6.5)
         ax1.set_yticks(y, names)
         ax1.invert_yaxis()
-        ax1.axvline(1.0, color="0.4", lw=0.8, ls="--")
-        ax1.axvline(3.0, color="0.4", lw=0.8, ls=":")
         ax1.set_xlabel("max |length difference| [mm]")
         panel_label(ax1, "(a) muscle-tendon length")
-        ax2.barh(y, fid.max_arm_mm, color=colors)
         ax2.set_xlabel("max |moment-arm difference| [mm]")
         panel_label(ax2, "(b) moment arms")
-        for ax, vals in ((ax1, fid.max_length_mm), (ax2, fid.max_arm_mm)):
-            ax.set_xscale("symlog", linthresh=0.01)
-            ax.set_xlim(0.0, 10 ** math.ceil(math.log10(max(10.0, float(np.max(vals)) * 3))))
-            for k, v in enumerate(vals):
-                ax.text(max(v, 0.0) * 1.1 + 0.002, k, f"{v:.2g}", va="center", fontsize=6.5)
+        if before is not None and "function" in kinds:
+            ax2.legend(loc="lower right", fontsize=6.5, frameon=False)
         fig.suptitle(f"{title}imported paths against OpenSim over each coordinate's range\n"
-                     f"(orange: the path wraps; dashed 1 mm, dotted 3 mm)", fontsize=9)
+                     f"(orange: the path wraps; hatched: function path; dashed 1 mm, dotted 3 mm)",
+                     fontsize=9)
     return fig
