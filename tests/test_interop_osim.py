@@ -107,6 +107,9 @@ def test_shipped_arm26_is_the_import(arm26):
     assert xml.read_text().split("-->", 1)[1] == imp.xml.split("-->", 1)[1]
     model = mm.load("arm26")
     assert model.names == tuple(m["name"] for m in imp.muscles)
+    # with the function paths of the muscles its tendons cannot reproduce
+    assert sorted(model.function_paths) == sorted(imp.function_paths) == ["BIClong", "TRIlong"]
+    assert type(mm.load_builtin("arm26")) is type(model)
 
 
 def test_missing_file_is_a_parameter_error(tmp_path):

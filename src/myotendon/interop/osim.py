@@ -28,7 +28,11 @@ How each part is represented in MuJoCo:
   fixed site if it is active over at least half of its coordinate's range, else dropped. A
   moving point (its location a function of coordinates) is a fixed site at its location in
   the default pose. Both choices are reported per muscle and their effect is measured
-  (:func:`path_fidelity`);
+  (:func:`path_fidelity`). Such a muscle, and one whose tendon misses OpenSim's path
+  (:data:`TENDON_TOL_MM`), gets a **function path** instead: its length a piecewise polynomial
+  of the coordinates it spans, fitted to OpenSim's lengths and moment arms
+  (:mod:`myotendon.interop.osim_fit`; :attr:`OsimImport.function_paths`, written as
+  ``NAME_paths.json``; the tendon stays as a drawing of the path);
 - **wrap objects**: a cylinder is a MuJoCo wrapping cylinder (same radius; MuJoCo's is
   infinitely long), a sphere a wrapping sphere, an ellipsoid a wrapping sphere of its smallest
   radius (MuJoCo wraps over spheres and cylinders only; on arm26 the smallest radius gave

@@ -5,7 +5,9 @@ A function path's muscle ``i`` has length ``l(q)`` of the joints' ``qpos`` it sp
 ``sum_k dl/dq_k qvel_k`` and applies its tension ``F`` as the generalized forces ``-F dl/dq_k``
 on those joints' dofs (``qfrc_applied``; virtual work, docs/model.md §6). Its MuJoCo tendon and
 tendon actuator stay in the model (the actuator's control is held at zero), so the model still
-draws a path. A muscle on a MuJoCo tendon pulls through its tendon actuator exactly as
+draws a path. :class:`FunctionPathModel` is a model with such paths (read from a JSON file by
+:func:`read_paths`, written by :func:`write_paths`); :func:`myotendon.mujoco.load` makes one for a
+built-in model shipped with ``NAME_paths.json``. A muscle on a MuJoCo tendon pulls through its tendon actuator exactly as
 :class:`~myotendon.mujoco.stages.TendonPaths`. The kind registers its four functions into the
 paths seams of :mod:`myotendon.mujoco.stages` when this module is imported.
 
@@ -17,14 +19,21 @@ the independent joint's dof, which the constraints pass on.
 
 from __future__ import annotations
 
+import json
+import os
 from collections.abc import Sequence
-from typing import NamedTuple
+from pathlib import Path
+from typing import Any, NamedTuple
 
+import mujoco
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel
+from myotendon.errors import ParameterError
+from myotendon.files import atomic_write
 from myotendon.mtu import tension
+from myotendon.mujoco.model import MusculoskeletalModel
 from myotendon.mujoco.stages import (
     DIVERGED_F_NORM,
     PATHS_APPLY,
@@ -35,7 +44,8 @@ from myotendon.mujoco.stages import (
 from myotendon.params import P_F_MAX
 from myotendon.paths.function import PolynomialPath, function_path_kernel
 
-__all__ = ["FunctionPaths", "function_paths"]
+__all__ = ["FunctionPathModel", "FunctionPaths", "function_paths", "read_paths",
+           "write_paths"]
 
 
 class FunctionPaths(NamedTuple):
@@ -211,3 +221,112 @@ PATHS_SENSE[FunctionPaths] = _function_sense
 PATHS_SPEED[FunctionPaths] = _function_speeds
 PATHS_APPLY[FunctionPaths] = _function_apply
 PATHS_RECORD[FunctionPaths] = _function_record
+
+
+# --- models with function paths and their files ------------------------------------------------
+
+PATHS_FORMAT = "myotendon function paths 1"
+
+
+def write_paths(path: str | os.PathLike[str], paths: dict[str, PolynomialPath],
+                source: str = "") -> Path:
+    """Write function paths (muscle -> :class:`PolynomialPath`) as JSON, atomically."""
+    doc = {"format": PATHS_FORMAT, "source": source,
+           "muscles": {name: p.to_dict() for name, p in paths.items()}}
+    atomic_write(Path(path), json.dumps(doc, indent=1) + "\n")
+    return Path(path)
+
+
+def read_paths(path: str | os.PathLike[str]) -> dict[str, PolynomialPath]:
+    """Read what :func:`write_paths` wrote."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise ParameterError(f"cannot read function paths {str(path)!r}: {e}") from None
+    if not isinstance(doc, dict) or doc.get("format") != PATHS_FORMAT:
+        raise ParameterError(f"{path}: not a function-paths file (format {PATHS_FORMAT!r})")
+    out = {}
+    for name, data in doc.get("muscles", {}).items():
+        try:
+            out[name] = PolynomialPath.from_dict(data)
+        except ParameterError as e:
+            raise ParameterError(f"{path}: muscle {name!r}: {e}") from None
+    return out
+
+
+class FunctionPathModel(MusculoskeletalModel):
+    """A :class:`~myotendon.mujoco.model.MusculoskeletalModel` with function paths for the
+    muscles named in :attr:`function_paths` (each coordinate a hinge or slide joint of the
+    model, by name); the others run on their MuJoCo tendons. Its paths stage is
+    :class:`FunctionPaths`, and :meth:`lengths` / :meth:`moment_arms` evaluate the functions
+    for those muscles, so simulation and analysis agree.
+
+    >>> import myotendon.mujoco as mm
+    >>> arm = mm.load("arm26")   # the shipped OpenSim arm26 comes with two function paths
+    >>> type(arm).__name__, sorted(arm.function_paths)
+    ('FunctionPathModel', ['BIClong', 'TRIlong'])
+    """
+
+    def __init__(self, base: MusculoskeletalModel, paths: dict[str, PolynomialPath]):
+        super().__init__(base.mj_model, _Table(base), base.source)
+        self.table_source = base.table_source
+        unknown = sorted(set(paths) - set(self.names))
+        if unknown:
+            raise ParameterError(f"function paths for muscles the model lacks: {unknown}")
+        self.function_paths = dict(paths)
+        m = self.mj_model
+        self._joints: dict[str, list[tuple[int, int]]] = {}
+        for name, p in self.function_paths.items():
+            joints = []
+            for c in p.coordinates:
+                j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, c)
+                if j < 0 or int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                                       int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                    raise ParameterError(f"function path of {name!r}: coordinate {c!r} is not a "
+                                         f"hinge or slide joint of the model")
+                joints.append((int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])))
+            self._joints[name] = joints
+
+    def paths_kind(self) -> FunctionPaths:
+        """The paths stage: function paths where given, MuJoCo tendons for the rest."""
+        tendons, functions = {}, {}
+        for i, name in enumerate(self.names):
+            if name in self.function_paths:
+                functions[i] = (int(self.actuator_ids[i]), self.function_paths[name],
+                                self._joints[name])
+            else:
+                tendons[i] = (int(self.tendon_ids[i]), int(self.actuator_ids[i]))
+        return function_paths(self.n_muscles, tendons, functions)
+
+    def _at_poses(self, qpos: ArrayLike | None, want_arms: bool):
+        lengths, arms, single = super()._at_poses(qpos, want_arms)
+        q2, _ = self._poses(qpos)
+        for i, name in enumerate(self.names):
+            p = self.function_paths.get(name)
+            if p is None:
+                continue
+            joints = self._joints[name]
+            q = q2[:, [qa for qa, _ in joints]]
+            l, g = p.evaluate(q)
+            lengths[:, i] = l
+            if want_arms:
+                arms[:, i, :] = 0.0
+                for k, (_, da) in enumerate(joints):
+                    arms[:, i, da] = -g[:, k]
+        return lengths, arms, single
+
+    def _simulate_coupled(self, *args: Any, **kwargs: Any):
+        if self.function_paths:
+            raise ParameterError("the error-controlled methods run MuJoCo tendons only; this "
+                                 "model has function paths: use the fixed-step loop "
+                                 "(method='implicit')")
+        return super()._simulate_coupled(*args, **kwargs)
+
+
+class _Table:
+    """The parts of a muscle table a model keeps (to rebuild one from a loaded model)."""
+
+    def __init__(self, base: MusculoskeletalModel):
+        self.muscles = base.muscles
+        self.tendons = base.tendons
+        self.source = base.table_source

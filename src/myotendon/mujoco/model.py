@@ -88,7 +88,7 @@ def builtin_paths(name: str) -> tuple[Path, Path]:
 def load_builtin(name: str) -> MusculoskeletalModel:
     """Load a shipped model by name (a key of :data:`BUILTIN`) with its muscle table."""
     xml, table = builtin_paths(name)
-    return load(xml, muscles=table)
+    return _with_function_paths(load(xml, muscles=table), xml)
 
 
 def read_spec(model: str | os.PathLike[str] | mujoco.MjSpec
@@ -185,6 +185,7 @@ def load(model: str | os.PathLike[str] | mujoco.MjSpec,
     if existing not in EXISTING:
         raise bad("existing", f"one of {list(EXISTING)}", existing)
     spec, source, builtin_table = read_spec(model)
+    own_table = muscles is None and builtin_table is not None
     if muscles is None:
         if builtin_table is None:
             raise ParameterError(f"{source}: needs a muscle table (muscles=...), or "
@@ -197,7 +198,18 @@ def load(model: str | os.PathLike[str] | mujoco.MjSpec,
         table = table_from_dict(muscles, "<muscles dict>")
     else:
         table = load_table(muscles)
-    return load_spec(spec, table, source, existing=existing)
+    out = load_spec(spec, table, source, existing=existing)
+    return _with_function_paths(out, Path(source)) if own_table else out
+
+
+def _with_function_paths(model: MusculoskeletalModel, xml: Path) -> MusculoskeletalModel:
+    """A built-in model shipped with function paths (``NAME_paths.json`` beside its MJCF file:
+    the imported OpenSim arm26) gets them (:mod:`myotendon.mujoco.function_paths`)."""
+    paths_file = xml.with_name(f"{xml.stem}_paths.json")
+    if not paths_file.is_file():
+        return model
+    from myotendon.mujoco.function_paths import FunctionPathModel, read_paths
+    return FunctionPathModel(model, read_paths(paths_file))
 
 
 def load_spec(spec: mujoco.MjSpec, table: MuscleTable, source: str, *,
