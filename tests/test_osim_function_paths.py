@@ -228,6 +228,22 @@ def test_leg_paths_within_1_mm_of_opensim_conditional_and_moving_points_included
     assert np.min(np.abs(b - (-1.5708))) < 1e-3 and np.min(np.abs(b - 0.7854)) < 1e-3
 
 
+def test_leg_runs_with_function_paths_across_the_coupled_knee(leg):
+    imp, _ = leg
+    model = imp.load()
+    res = model.simulate(0.1, 0.3, key="default")
+    assert res.success
+    knee = model.mj_model.joint("knee_angle_r")
+    assert np.ptp(res.joint("knee_angle_r")["qpos"]) > 1e-3  # the muscles move the knee
+    np.testing.assert_allclose(res.tendon_length[::20], model.lengths(res.qpos[::20]),
+                               atol=1e-12)
+    # a function path pulls on the independent knee joint only; the coupled joints follow it
+    i = model.names.index("vas_int_r")
+    arms = res.moment_arms[-1, i]
+    assert arms[int(knee.dofadr[0])] != 0.0
+    assert np.count_nonzero(arms) == 1
+
+
 def test_fixture_is_still_what_opensim_computes(opensim):
     from myotendon.interop.osim import import_osim
     from myotendon.interop.osim_fit import osim_evaluate
