@@ -152,6 +152,14 @@ class OsimImport:
             self._state = self.osim_model.initSystem()
         return self._state
 
+    def reload_osim_model(self) -> None:
+        """Read :attr:`osim_model` anew from :attr:`source` (and drop the reused state): once
+        OpenSim's wrapping has failed at a pose, the model can stay failed at later ones."""
+        osim = _opensim()
+        self.osim_model = osim.Model(self.source)
+        self.osim_model.initSystem()
+        self._state = None
+
     def sweepable_coordinates(self) -> tuple[str, ...]:
         """The independent coordinates but the root's translations (which move every path
         point alike)."""

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from myotendon.paths.function import PolynomialPath, fit_polynomial_path
 
-__all__ = ["DEGREE", "GRID", "JUMP_TOL", "KINK_TOL", "MAX_INTERVAL", "SPAN_TOL", "breaks_of", "fit_function_path", "osim_samples",
+__all__ = ["DEGREE", "GRID", "JUMP_RATIO", "JUMP_TOL", "KINK_TOL", "MAX_INTERVAL", "SPAN_TOL", "breaks_of", "fit_function_path", "osim_samples",
            "spanned_coordinates"]
 
 SPAN_TOL = 1e-6
@@ -57,19 +57,30 @@ def osim_evaluate(imp: Any, muscle: str, poses: list[dict[str, float]],
                   arms_for: tuple[str, ...] = ()) -> tuple[NDArray, NDArray]:
     """OpenSim's length ``(n,)`` [m] of ``muscle`` and its moment arms ``(n, len(arms_for))``
     [m] about ``arms_for`` at the ``poses`` (independent coordinates; the rest at defaults)."""
-    model = imp.osim_model
-    state = imp.osim_state()
-    coord_set = model.getCoordinateSet()
-    mu = model.getMuscles().get(muscle)
     lengths = np.empty(len(poses))
     arms = np.empty((len(poses), len(arms_for)))
-    for r, pose in enumerate(poses):
+
+    def at(pose):
+        model, state = imp.osim_model, imp.osim_state()
+        coord_set = model.getCoordinateSet()
+        mu = model.getMuscles().get(muscle)
         for k, v in imp.coordinate_values(pose).items():
             coord_set.get(k).setValue(state, v, False)
         model.realizePosition(state)
-        lengths[r] = mu.getLength(state)
-        for j, c in enumerate(arms_for):
-            arms[r, j] = mu.computeMomentArm(state, coord_set.get(c))
+        return mu.getLength(state), [mu.computeMomentArm(state, coord_set.get(c))
+                                     for c in arms_for]
+
+    for r, pose in enumerate(poses):
+        length, arm = at(pose)
+        if not np.all(np.isfinite([length, *arm])):
+            # once OpenSim's wrapping has failed (NaN) it can stay failed at every later pose:
+            # the model read anew, and the pose again
+            imp.reload_osim_model()
+            length, arm = at(pose)
+            if not np.all(np.isfinite([length, *arm])):
+                imp.reload_osim_model()
+        lengths[r] = length
+        arms[r] = arm
     return lengths, arms
 
 
@@ -92,12 +103,16 @@ def spanned_coordinates(imp: Any, muscle: str, n: int = 201
 
 
 JUMP_TOL = 1e-3
-"""A step of OpenSim's length by more than this [m] between two sweep points, and more than ten
-times the steps beside it, is a jump of the path (a wrap that engages or lets go at once)."""
+"""A step of OpenSim's length by more than this [m] between two sweep points, and more than
+:data:`JUMP_RATIO` times the steps beside it, is a jump of the path (a wrap that engages or
+lets go at once)."""
+
+JUMP_RATIO = 10.0
+"""How many times the steps beside it a step must be to count as a jump (or a kink)."""
 
 KINK_TOL = 5e-3
 """A step of OpenSim's moment arm by more than this [m] between two sweep points, and more than
-ten times the steps beside it, is a kink of the path (a wrap that starts to touch: arm26's
+:data:`JUMP_RATIO` times the steps beside it, is a kink of the path (a wrap that starts to touch: arm26's
 BIClong, whose moment arm about the shoulder jumps from -11 to +18 mm near -1.39 rad)."""
 
 
@@ -111,8 +126,12 @@ def _jumps(imp: Any, muscle: str, c: str, xs: NDArray, values: NDArray, arm_of: 
     out = []
     for i in range(steps.size):
         beside = np.concatenate([size[max(0, i - 2):i], size[i + 1:i + 3]])
-        if not (size[i] > tol and size[i] > 10.0 * np.max(beside, initial=0.0)):
+        if not (size[i] > tol and size[i] > JUMP_RATIO * np.max(beside, initial=0.0)):
             continue
+        back = ((i + 2 < values.size and abs(values[i + 2] - values[i]) < 0.5 * size[i])
+                or (i >= 1 and abs(values[i + 1] - values[i - 1]) < 0.5 * size[i]))
+        if back:
+            continue  # there and back: an isolated outlier, not a jump
         a, b = float(xs[i]), float(xs[i + 1])
         va = values[i]
         while b - a > 1e-7 * (xs[-1] - xs[0]):
@@ -149,7 +168,12 @@ def breaks_of(imp: Any, muscle: str, coordinate: str, jumps: list[float] = ()
         # a switch OpenSim's length jumps at was located by bisection: that value wins
         cuts += [v for v in (float(cond.get_range(0)), float(cond.get_range(1)))
                  if all(abs(v - j) > 1e-3 * span for j in jumps)]
-    cuts = np.unique([lo, hi] + [v for v in cuts if lo + 1e-3 * span < v < hi - 1e-3 * span])
+    inside = sorted(v for v in cuts if lo + 1e-3 * span < v < hi - 1e-3 * span)
+    merged = []  # a jump and a kink at one switch are one break
+    for v in inside:
+        if not merged or v - merged[-1] > 1e-3 * span:
+            merged.append(v)
+    cuts = np.array([lo, *merged, hi])
     out = [cuts[0]]
     for a, b in zip(cuts[:-1], cuts[1:]):
         n = int(np.ceil((b - a) / MAX_INTERVAL - 1e-9))
@@ -183,6 +207,9 @@ def fit_function_path(imp: Any, muscle: str) -> PolynomialPath:
         coordinates = imp.sweepable_coordinates()[:1]
     breaks = [breaks_of(imp, muscle, c, jumps.get(c, [])) for c in coordinates]
     q, lengths, slopes = osim_samples(imp, muscle, coordinates, breaks)
+    # OpenSim's wrapping can also give no number at all (NaN) at a pose: left out, and counted
+    finite = np.isfinite(lengths) & np.all(np.isfinite(slopes), axis=1)
+    q, lengths, slopes = q[finite], lengths[finite], slopes[finite]
     degree = DEGREE.get(len(coordinates), 4)
     path = fit_polynomial_path(coordinates, breaks, degree, q, lengths, slopes)
     # OpenSim's wrapping now and then returns a length far off its neighbours' at an isolated
@@ -193,7 +220,7 @@ def fit_function_path(imp: Any, muscle: str) -> PolynomialPath:
     if outlier.any():
         path = fit_polynomial_path(coordinates, breaks, degree, q[~outlier], lengths[~outlier],
                                    slopes[~outlier])
-    path.fit["outliers_left_out"] = int(outlier.sum())
+    path.fit["outliers_left_out"] = int(outlier.sum()) + int((~finite).sum())
     return path
 
 
