@@ -5,7 +5,7 @@ one run: where the time goes, what metering energy costs, and the gait at dt and
     .venv/bin/python benchmarks/walker.py [--steps 4000] [--repeat 7] [--gait-seconds 30]
 
 Prints, interleaved round by round and taking the best of ``--repeat`` rounds (the machine is
-shared; every time is the thread's CPU time, ``time.thread_time``):
+shared; the whole-step times are the thread's CPU time, ``time.thread_time``):
 
 - the baseline: a bare ``mj_step`` of the walker's body (no muscles, no contact), with MuJoCo's
   profiling timer callback unset (``mjcb_time``: the C library's default and how the coupled
@@ -17,9 +17,9 @@ shared; every time is the thread's CPU time, ``time.thread_time``):
   solve of ``b7b93dd``), loaded from git beside this one: before and after in one run; and with
   MuJoCo's timer left on, as the loop ran before it unset it; and the same loop compiled with
   Numba's reference counting (as it was before ``run_steps`` dropped it), in this process;
-- where the time goes: the same steps with a timestamp (``clock_gettime``, wall time) between
-  the stages, each stage's share at the real states of the walk scaled to the round's CPU time,
-  the timer's own cost subtracted;
+- where the time goes: the same steps with a timestamp (``clock_gettime``, wall time: best of
+  the rounds) between the stages, each stage's share at the real states of the walk, the
+  timer's own cost subtracted;
 - the gait (speed, step length) at 1, 0.5 and 0.25 ms (``--gait-seconds``; the reflex
   delays of 5, 10 and 20 ms must be whole steps, so 2 ms is not a step the walker takes).
 """
@@ -240,17 +240,11 @@ class Bench:
         sim.restore(self.snaps[which])
         self.acc[:] = 0
         with timer_off():
-            cpu = time.thread_time()
-            wall = time.perf_counter()
             stop = _profiled_steps(sim.engine, sim.paths, sim.muscle_model, sim.state,
                                    sim._source.kind, sim.forces, sim.termination,
                                    sim.counters, self.n, sim.dt, self.ts, self.acc)
-            wall = time.perf_counter() - wall
-            cpu = time.thread_time() - cpu
         assert stop < 0, f"the profiled walk stopped at step {stop}"
-        # the time stamps are wall time; a share of the round's CPU time each (time lost to
-        # other processes falls on the stages in proportion to their length)
-        return self.acc / self.n * 1e-9 * (cpu / wall)
+        return self.acc / self.n * 1e-9
 
 
 def main() -> None:
