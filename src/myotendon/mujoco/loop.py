@@ -78,17 +78,24 @@ __all__ = ["mj_step_n", "run_steps", "run_steps_python"]
 @kernel(inline="always")
 def engine_failure(engine):
     """``(status, info)`` after a MuJoCo stage: a warning MuJoCo raised since the chunk began
-    (``info`` its ``mjtWarning`` index), a non-finite or huge body state (``info`` ``-1``), or
-    ``(RUNNING, 0)``."""
-    for w in range(engine.warning.shape[0]):
+    (``info`` its ``mjtWarning`` index, the lowest), a non-finite or huge body state (``info``
+    ``-1``), or ``(RUNNING, 0)``."""
+    # Loops without an early exit: with early returns here, LLVM left every loop over muscles
+    # later in the compiled step scalar (benchmarks/walker.py; the implicit muscle step is
+    # written to vectorize), and these loops are a few elements long.
+    first = -1
+    for w in range(engine.warning.shape[0] - 1, -1, -1):
         if engine.warning[w] != engine.warning_base[w]:
-            return WARNED, w
+            first = w
+    huge = 0
     for j in range(engine.qpos.shape[0]):
-        if not abs(engine.qpos[j]) <= QMAX:
-            return DIVERGED, -1
+        huge += 0 if abs(engine.qpos[j]) <= QMAX else 1
     for j in range(engine.qvel.shape[0]):
-        if not abs(engine.qvel[j]) <= QMAX:
-            return DIVERGED, -1
+        huge += 0 if abs(engine.qvel[j]) <= QMAX else 1
+    if first >= 0:
+        return WARNED, first
+    if huge > 0:
+        return DIVERGED, -1
     return RUNNING, 0
 
 
