@@ -1,8 +1,9 @@
 """The optimiser's own cost: evaluations per second of a CMA-ES run against the same
 evaluations in a plain loop, measured side by side in one run (issue #10).
 
-The scenario is the shipped ``hold_arm`` (planar arm, 2 sub-scenarios of 1.5 s each per
-candidate). First the run in this process (``workers=0``) logs its candidates; the same
+The scenario is a shipped one: ``hold_arm`` by default (planar arm, 2 sub-scenarios of 1.5 s
+each per candidate), or ``walker_tuned`` (the GH2010 walker, 8 walks per candidate), where the
+baseline is bare walker simulations of the same length. First the run in this process (``workers=0``) logs its candidates; the same
 candidates are then evaluated again in a plain ``for`` loop (the baseline: no CMA-ES, no
 logging, no checkpoint, no processes). Then the same search on a local pool of 1 and 2 worker
 processes and, where Ray is installed, on a private Ray runtime with 2 CPUs. Printed per
@@ -10,12 +11,12 @@ executor: evaluations per second, the ratio to the loop's rate times the number 
 (the ideal), and the overhead that remains. Time counts the generations only (worker start-up,
 once per run, is reported apart).
 
-    .venv/bin/python benchmarks/optimize.py [GENERATIONS]
+    .venv/bin/python benchmarks/optimize.py [GENERATIONS] [--scenario hold_arm|walker_tuned]
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -45,8 +46,12 @@ def _seconds(folder: Path) -> float:
 
 
 def main() -> None:
-    generations = int(sys.argv[1]) if len(sys.argv) > 1 else 8
-    sc = load_scenario(scenario_path("hold_arm")).with_optimizer(generations=generations)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("generations", nargs="?", type=int, default=8)
+    ap.add_argument("--scenario", default="hold_arm", help="a shipped scenario's name")
+    args = ap.parse_args()
+    generations = args.generations
+    sc = load_scenario(scenario_path(args.scenario)).with_optimizer(generations=generations)
     work = Path(tempfile.mkdtemp(prefix="bench-optimize-"))
     objective = sc.objective()
     objective.prepare()
@@ -60,7 +65,7 @@ def main() -> None:
     loop = time.perf_counter() - t0
     n = len(candidates)
     loop_rate = n / loop
-    print(f"hold_arm: {generations} generations of {sc.optimizer.popsize or 'default'} "
+    print(f"{args.scenario}: {generations} generations of {sc.optimizer.popsize or 'default'} "
           f"candidates, {n} evaluations; {loop / n * 1e3:.1f} ms per evaluation in a plain loop")
     print(f"{'executor':<22}{'workers':>8}{'eval/s':>10}{'ideal':>10}{'of ideal':>10}"
           f"{'overhead':>10}{'own ms/gen':>12}{'own share':>11}{'start [s]':>11}")
