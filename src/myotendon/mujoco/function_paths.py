@@ -32,16 +32,14 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon._jit import kernel
 from myotendon.errors import ParameterError
 from myotendon.files import atomic_write
-from myotendon.mtu import tension
 from myotendon.mujoco.model import MusculoskeletalModel
 from myotendon.mujoco.stages import (
-    DIVERGED_F_NORM,
     PATHS_APPLY,
     PATHS_RECORD,
     PATHS_SENSE,
     PATHS_SPEED,
+    muscle_tensions,
 )
-from myotendon.params import P_F_MAX
 from myotendon.paths.function import PolynomialPath, function_path_kernel
 
 __all__ = ["FunctionPathModel", "FunctionPaths", "function_paths", "read_paths",
@@ -179,10 +177,9 @@ def _function_speeds(paths, engine, v_mtu):
 
 def _function_apply(paths, engine, p, l_new, l_ce):
     force = paths.f_scratch
-    for i in range(force.shape[0]):
-        force[i] = tension(p, i, l_new[i], l_ce[i])
-        if not force[i] <= DIVERGED_F_NORM * p[P_F_MAX, i]:
-            return i
+    failed = muscle_tensions(p, l_new, l_ce, force)
+    if failed >= 0:
+        return failed
     for j in range(paths.ten_muscle.shape[0]):
         engine.ctrl[paths.ten_act[j]] = -force[paths.ten_muscle[j]]
     for f in range(paths.f_muscle.shape[0]):

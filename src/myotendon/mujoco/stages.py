@@ -82,6 +82,18 @@ DIVERGED_F_NORM = 100.0
 the default ``eps_ref``; tendons tear near 10 %) is
 taken as divergence, as is any non-finite one."""
 
+
+@kernel(inline="always")
+def muscle_tensions(p, l_new, l_ce, out):
+    """Each muscle's tension [N] at the step's end (:func:`myotendon.mtu.tension`) into ``out``;
+    returns the first muscle whose tension is not finite or above :data:`DIVERGED_F_NORM`
+    ``F_max`` (the run diverged; the later ones are not computed), or ``-1``."""
+    for i in range(out.shape[0]):
+        out[i] = tension(p, i, l_new[i], l_ce[i])
+        if not out[i] <= DIVERGED_F_NORM * p[P_F_MAX, i]:
+            return i
+    return -1
+
 QMAX = 1e10
 """Body coordinates or velocities beyond this (MuJoCo's ``mjMAXVAL``) are taken as divergence."""
 
@@ -333,10 +345,9 @@ def _lever_sense(paths, engine, dt, l_now, l_new):
 
 def _lever_apply(paths, engine, p, l_new, l_ce):
     f = paths.f_scratch
-    for i in range(f.shape[0]):
-        f[i] = tension(p, i, l_new[i], l_ce[i])
-        if not f[i] <= DIVERGED_F_NORM * p[P_F_MAX, i]:
-            return i
+    failed = muscle_tensions(p, l_new, l_ce, f)
+    if failed >= 0:
+        return failed
     for j in range(paths.muscle.shape[0]):
         _, lever, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
         engine.qfrc_applied[paths.dof_adr[j]] -= (paths.sign[j] * f[paths.muscle[j]] * lever
