@@ -88,22 +88,58 @@ def test_a_sliding_block_stops_and_sticks_again():
     assert qpos[-1, 0] == pytest.approx(0.5**2 / (2 * 0.8 * G), rel=0.25)
 
 
+def _check_implicit_step(ground, qacc, h):
+    """Every row in force carries its linearized force at the end of the step at MuJoCo's own
+    accelerations ``qacc``: ``F = e - h G J a`` (a point's x row also follows its z row when
+    sliding). With MuJoCo's ``a = M^-1 (f + J' F)`` this is the implicit step's equation, so it
+    checks the whole solve (the half solves of ``M``'s factor, the small system)."""
+    n = ground.act[-1]
+    assert n > 0
+    for c in ground.act[:n]:
+        rate = ground.rows[1 + c] @ qacc
+        partner = ground.rows[2 + c] @ qacc if ground.ci[c, 0] == 0 else 0.0  # x row: its z row
+        e, hg, hg_partner, force = ground.rv[c]
+        assert force == pytest.approx(e - hg * rate - hg_partner * partner, rel=1e-9, abs=1e-9)
+
+
 def test_mujocos_step_reproduces_the_implicit_solve():
     m, d = _block()
     ground = geyer_ground(m, POINTS, ground_params(K_Z), 0.001)
     d.qpos[1], d.qvel[1], d.qvel[2] = 0.1, -0.5, 1.0
     _, _, ud, qacc = _run(m, d, ground, 50)
-    np.testing.assert_allclose(qacc[-1], ground.acc, rtol=1e-9, atol=1e-9)
-    # the small solve (mj_solveM and the low-rank update) is the implicit step's equation:
-    # every point's force is its linearized force at the end of the step, F = e - G h J a
+    # every point's force is its linearized force at the end of the step, F = e - G h J a,
+    # at the accelerations MuJoCo's step took with the solved forces applied
     h = 0.001
     for p in range(4):
         row = ground.pt[p]
         assert row[0] == 1.0  # in force
-        du_x, du_z = h * ground.jac[p, 0] @ ground.acc, h * ground.jac[p, 2] @ ground.acc
+        du_x, du_z = h * ground.jac[p, 0] @ qacc[-1], h * ground.jac[p, 2] @ qacc[-1]
         fx, fz = ud[-1, U_STRIDE * p + U_FX], ud[-1, U_STRIDE * p + U_FZ]
         assert fz == pytest.approx(row[4] - row[7] * du_z, rel=1e-9)      # e_z, G_zz
         assert fx == pytest.approx(row[3] - row[5] * du_x - row[6] * du_z, rel=1e-9, abs=1e-9)
+    _check_implicit_step(ground, qacc[-1], h)
+
+
+def test_the_walkers_ground_and_limits_solve_the_implicit_step():
+    # a tree of bodies (two legs on a trunk), both feet down, soft limits engaged: the rows of
+    # the two feet and the limits' unit rows share only some of the tree's dofs
+    from myotendon.mujoco.ground import GeyerGround
+    from myotendon.walker.build import walker_simulator
+
+    sim = walker_simulator("2006", energy=None)
+    ground = sim.forces
+    while not isinstance(ground, GeyerGround):
+        ground = ground.rest
+    seen = set()
+    for _ in range(1500):
+        sim.step(1)
+        n = ground.act[-1]
+        rows = ground.ci[ground.act[:n]]
+        points = {int(p) for kind, p in rows if kind != 2}  # left heel, ball, right heel, ball
+        if n:
+            _check_implicit_step(ground, sim.d.qacc, sim.dt)
+            seen.add((bool(np.any(rows[:, 0] == 2)), bool(points & {0, 1} and points & {2, 3})))
+    assert {(True, True), (False, True), (False, False)} <= seen, seen  # (limit, both feet)
 
 
 def test_the_ground_refuses_a_model_it_cannot_solve_and_bad_constants():

@@ -49,8 +49,8 @@ import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_step", "mj_step1", "mj_step2",
-           "timer_off"]
+__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_solveM2", "mj_step", "mj_step1",
+           "mj_step2", "mju_copy", "timer_off"]
 
 
 def _library() -> Path:
@@ -89,6 +89,15 @@ mj_solveM = types.ExternalFunction(
 """``void mj_solveM(const mjModel* m, mjData* d, mjtNum* x, const mjtNum* y, int n)``: ``x = M^-1
 y`` for ``n`` right-hand sides (rows of ``nv``), by the tree-sparse ``L'DL`` factor of the inertia
 that ``mj_step1`` computed (``x`` may be ``y``)."""
+mj_solveM2 = types.ExternalFunction(
+    "mj_solveM2",
+    types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.int32))
+"""``void mj_solveM2(const mjModel* m, mjData* d, mjtNum* x, const mjtNum* y, const mjtNum*
+sqrtInvD, int n)``: half of ``mj_solveM``, ``x = sqrtInvD L'^-1 y`` for ``n`` right-hand sides
+(rows of ``nv``), with ``sqrtInvD`` the square roots of ``mjData.qLDiagInv`` (``1/diag(D)``) as
+the caller passes them; then ``y' M^-1 y = x' x``."""
+mju_copy = types.ExternalFunction("mju_copy", types.void(types.uintp, types.uintp, types.int32))
+"""``void mju_copy(mjtNum* res, const mjtNum* vec, int n)``: copy ``n`` numbers."""
 
 
 _MJCB_TIME = ctypes.c_void_p.in_dll(ctypes.CDLL(str(LIBRARY)), "mjcb_time")

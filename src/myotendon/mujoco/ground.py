@@ -75,7 +75,7 @@ from numpy.typing import NDArray
 
 from myotendon._jit import kernel
 from myotendon.errors import ParameterError
-from myotendon.mujoco._capi import mj_jacSite, mj_solveM
+from myotendon.mujoco._capi import mj_jacSite, mj_solveM2, mju_copy
 from myotendon.mujoco.stages import FORCES, apply_forces
 
 __all__ = [
@@ -116,9 +116,11 @@ class GeyerGround(NamedTuple):
     lim_upper: NDArray[np.float64]
     lim_k: NDArray[np.float64]
     lim_w: NDArray[np.float64]
+    dinv_offset: np.uint64          # bytes from mjData.qvel to mjData.qLDiagInv (mod 2^64)
     jac: NDArray[np.float64]        # (n_points, 3, nv)
     rows: NDArray[np.float64]       # (1 + n_rows, nv): the step's other forces, then J's rows
-    sol: NDArray[np.float64]        # (1 + n_rows, nv): M^-1 of each
+    half: NDArray[np.float64]       # (1 + n_rows, nv): the half solve D^-1/2 L'^-1 of each
+    sqrt_dinv: NDArray[np.float64]  # (nv,): sqrt(1/diag(D)) of M's factor
     dl: NDArray[np.float64]         # (n_rows, n_rows): J M^-1 J' of the rows in force
     cb: NDArray[np.float64]         # (n_rows,): J M^-1 (the step's other forces)
     sm: NDArray[np.float64]         # (n_rows, n_rows): the small system
@@ -128,7 +130,6 @@ class GeyerGround(NamedTuple):
     ci: NDArray[np.int64]           # (n_rows, 2): kind (x, z, limit) and point or limit index
     act: NDArray[np.int64]          # (n_rows + 1,): the rows in this solve, then their count
     cand: NDArray[np.int64]         # (n_points,): a point's x row (its z row follows), or -1
-    acc: NDArray[np.float64]        # (nv,): the solved accelerations
     pt: NDArray[np.float64]         # (n_points, 10): see _P_*
     lim: NDArray[np.float64]        # (n_limits, 3): explicit torque, G, active
     stats: NDArray[np.int64]        # solves, drops, stick->slide, slide->stick in the solve
@@ -212,12 +213,32 @@ def geyer_ground(m: mujoco.MjModel, sites: list[str], params: dict[str, float], 
     n_r = 2 * n_p + n_l
     return GeyerGround(
         np.array(ids, dtype=np.int64), p, int(userdata_adr), arr("qpos", np.int64),
-        arr("dof", np.int64), arr("lower"), arr("upper"), arr("k"), arr("w"),
-        np.zeros((n_p, 3, nv)), np.zeros((1 + n_r, nv)), np.zeros((1 + n_r, nv)),
+        arr("dof", np.int64), arr("lower"), arr("upper"), arr("k"), arr("w"), dinv_offset(m),
+        np.zeros((n_p, 3, nv)), np.zeros((1 + n_r, nv)), np.zeros((1 + n_r, nv)), np.zeros(nv),
         np.zeros((n_r, n_r)), np.zeros(n_r), np.zeros((n_r, n_r)), np.zeros(n_r), np.zeros(n_r),
         np.zeros((n_r, 4)), np.zeros((n_r, 2), dtype=np.int64), np.zeros(n_r + 1, dtype=np.int64),
-        np.full(n_p, -1, dtype=np.int64), np.zeros(nv), np.zeros((n_p, 10)), np.zeros((n_l, 3)),
+        np.full(n_p, -1, dtype=np.int64), np.zeros((n_p, 10)), np.zeros((n_l, 3)),
         np.zeros(4, dtype=np.int64))
+
+
+def dinv_offset(m: mujoco.MjModel) -> np.uint64:
+    """Where ``mjData.qLDiagInv`` (``1/diag(D)`` of the inertia's factor) lies relative to
+    ``mjData.qvel``, in bytes modulo 2^64, for every ``MjData`` of ``m``: both are arrays of
+    MuJoCo's one data buffer, which ``mj_makeData`` lays out from the model's sizes alone, so
+    the compiled step finds the factor from the engine's ``qvel`` (checked on two buffers).
+
+    >>> m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><freejoint/>"
+    ...     "<geom size='0.1'/></body></worldbody></mujoco>")
+    >>> d = mujoco.MjData(m)
+    >>> int(d.qvel.ctypes.data + int(dinv_offset(m))) % 2**64 == d.qLDiagInv.ctypes.data
+    True
+    """
+    offsets = set()
+    for d in (mujoco.MjData(m), mujoco.MjData(m)):
+        offsets.add(d.qLDiagInv.ctypes.data - d.qvel.ctypes.data)
+    if len(offsets) != 1:  # not MuJoCo's layout as this module knows it
+        raise RuntimeError(f"mjData.qLDiagInv is not at a fixed place from qvel: {offsets}")
+    return np.uint64(offsets.pop() % 2**64)
 
 
 # --- the compiled kind ----------------------------------------------------------------------
@@ -467,6 +488,30 @@ def _check_points(g, engine, h):
     return again
 
 
+@kernel(inline="always")
+def _project(g, engine, n_cand):
+    """``J M^-1 J'`` into ``dl`` and ``J M^-1 f`` into ``cb`` (``f`` the step's other forces,
+    ``rows[0]``), from half solves: with ``M = L' D L`` (MuJoCo's factor) and
+    ``x = D^-1/2 L'^-1 y`` of each row, ``y_a' M^-1 y_b = x_a' x_b``."""
+    nv = engine.qvel.shape[0]
+    mju_copy(g.sqrt_dinv.ctypes.data, engine.qvel.ctypes.data + g.dinv_offset, np.int32(nv))
+    for i in range(nv):
+        g.sqrt_dinv[i] = np.sqrt(g.sqrt_dinv[i])
+    mj_solveM2(engine.m_ptr, engine.d_ptr, g.half.ctypes.data, g.rows.ctypes.data,
+               g.sqrt_dinv.ctypes.data, np.int32(1 + n_cand))
+    for a in range(n_cand):
+        s = 0.0
+        for i in range(nv):
+            s += g.half[1 + a, i] * g.half[0, i]
+        g.cb[a] = s
+        for b in range(a, n_cand):
+            s = 0.0
+            for i in range(nv):
+                s += g.half[1 + a, i] * g.half[1 + b, i]
+            g.dl[a, b] = s
+            g.dl[b, a] = s
+
+
 def _geyer_ground(forces, engine, k):
     g = forces
     h = g.params[_H]
@@ -495,36 +540,23 @@ def _geyer_ground(forces, engine, k):
             g.ci[n_cand, 0] = _ROW_LIMIT
             g.ci[n_cand, 1] = j
             n_cand += 1
-    for i in range(nv):
-        g.rows[0, i] = engine.qfrc_applied[i] + engine.qfrc_passive[i] - engine.qfrc_bias[i]
-    mj_solveM(engine.m_ptr, engine.d_ptr, g.sol.ctypes.data, g.rows.ctypes.data,
-              np.int32(1 + n_cand))
-    for a in range(n_cand):
-        s = 0.0
-        for i in range(nv):
-            s += g.rows[1 + a, i] * g.sol[0, i]
-        g.cb[a] = s
-        for b in range(n_cand):
-            s = 0.0
-            for i in range(nv):
-                s += g.rows[1 + a, i] * g.sol[1 + b, i]
-            g.dl[a, b] = s
-    g.act[g.act.shape[0] - 1] = 0
     if n_cand > 0:
+        for i in range(nv):
+            g.rows[0, i] = engine.qfrc_applied[i] + engine.qfrc_passive[i] - engine.qfrc_bias[i]
+        _project(g, engine, n_cand)
         _solve(g, h, n_cand)
         for _ in range(2 * n_p):
             if not _check_points(g, engine, h):
                 break
             _solve(g, h, n_cand)
-    # the solved forces, applied: MuJoCo's Euler step then reproduces the solved accelerations
-    for i in range(nv):
-        g.acc[i] = g.sol[0, i]
+    else:
+        g.act[g.act.shape[0] - 1] = 0
+    # the solved forces, applied: MuJoCo's Euler step then makes the solved accelerations
     n = g.act[g.act.shape[0] - 1]
     for ia in range(n):
         c = g.act[ia]
         f = g.rv[c, 3]
         for i in range(nv):
-            g.acc[i] += g.sol[1 + c, i] * f
             engine.qfrc_applied[i] += g.rows[1 + c, i] * f
     ud = engine.userdata
     for p in range(n_p):
