@@ -43,16 +43,17 @@ accelerations solve ::
 
     (M + h sum_p J_p' G_p J_p) a = qfrc_applied + qfrc_passive - qfrc_bias + sum_p J_p' e_p
 
-(a joint limit's ``J`` is a unit row). The solve uses MuJoCo's own tree-sparse ``L'DL`` factor
-of ``M`` (``mj_solveM``; ``mj_step1`` made it) and the low rank of the update: with ``J`` the
-``r`` rows in force (two per point in the ground, one per engaged limit), ``W = M^-1 J'`` and
-``a_0 = M^-1 (qfrc + J' e)``, the push-through identity gives ``a = a_0 - W y`` with the small
-system ``(I + h G J W) y = h G J a_0`` (``r x r``, Gaussian elimination with partial pivoting,
-since a sliding point's ``G`` is not symmetric: ``F_x = -s mu F_z`` follows the vertical
-force), and the solved forces are ``F+ = e - h G J a = e - y``. No dense ``nv x nv`` matrix is
-formed: one ``mj_solveM`` of ``r + 1`` right-hand sides, ``J W`` (``r x r``) and the small
-solve. The solved forces are written to ``qfrc_applied``, so that MuJoCo's own step reproduces
-``a``. Then the state machine is checked on the solved forces: a point whose vertical force
+(a joint limit's ``J`` is a unit row). The solve uses the low rank of the update: with ``J``
+the ``r`` rows in force (two per point in the ground, one per engaged limit), ``W = M^-1 J'``
+and ``a_0 = M^-1 (qfrc + J' e)``, the push-through identity gives ``a = a_0 - W y`` with the
+small system ``(I + h G J W) y = h G J a_0`` (``r x r``, Gaussian elimination with partial
+pivoting, since a sliding point's ``G`` is not symmetric: ``F_x = -s mu F_z`` follows the
+vertical force), and the solved forces are ``F+ = e - h G J a = e - y``. The system needs
+only ``J W = J M^-1 J'`` and ``J M^-1 qfrc``: with MuJoCo's own tree-sparse factor
+``M = L' D L`` (``mj_step1`` made it) and the half solve ``x = D^-1/2 L'^-1 y`` of each row
+(``mj_solveM2``, one call for ``r + 1`` right-hand sides), ``y_a' M^-1 y_b = x_a' x_b``. No
+dense ``nv x nv`` matrix is formed and no full solve is made. The solved forces are written
+to ``qfrc_applied``, so that MuJoCo's own step makes ``a``. Then the state machine is checked on the solved forces: a point whose vertical force
 came out negative is dropped, a sticking point past its friction limit slides, a sliding point
 whose velocity would reverse sticks, and the small system is solved again with the same ``J W``
 (each point changes at most once per step). The point's state, anchor and solved force are
