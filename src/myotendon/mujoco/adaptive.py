@@ -58,7 +58,8 @@ from numpy.typing import NDArray
 
 from myotendon._jit import kernel
 from myotendon.integrate import implicit_bracket
-from myotendon.mtu import L_CE_MIN_NORM, STEP_R_TOL, solve_balance, tension
+from myotendon.mtu import (EQ_OK, L_CE_MIN_NORM, STEP_R_TOL, equilibrium_kernel, solve_balance,
+                           tension)
 from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco into LLVM's symbol table)
 from myotendon.mujoco.stages import DIVERGED, DIVERGED_F_NORM, QMAX, RUNNING
 from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT
@@ -183,7 +184,31 @@ def start_rates(body, ten_id, act_id, p, q, v, l_ce, acc, l_mtu):
     return _accelerations(body, act_id, p, l_mtu, l_ce, acc)
 
 
+START_OK, START_NO_EQUILIBRIUM, START_BAD_TENSION = 0, 1, 2
+"""Outcomes of :func:`start_state`."""
+
+
 @kernel
+def start_state(body, ten_id, act_id, p, form, q, v, a, l_ce, acc, l_mtu):
+    """The run's first state in one call: the path lengths at ``(q, v)``, every fibre in static
+    equilibrium there at activation ``a`` (:func:`myotendon.mtu.equilibrium_kernel`, into
+    ``l_ce``), and the body's accelerations (into ``acc``). Returns :data:`START_OK`,
+    :data:`START_NO_EQUILIBRIUM` (a muscle without one, or a fibre longer than its unit:
+    :func:`myotendon.mtu.equilibrium` says which and why) or :data:`START_BAD_TENSION`."""
+    _positions(body, ten_id, q, v, l_mtu)
+    for i in range(ten_id.shape[0]):
+        if not l_mtu[i] > 0.0:
+            return START_NO_EQUILIBRIUM
+        x, _, status = equilibrium_kernel(p, i, form, l_mtu[i], a[i])
+        if status != EQ_OK or x > l_mtu[i]:
+            return START_NO_EQUILIBRIUM
+        l_ce[i] = x
+    if not _accelerations(body, act_id, p, l_mtu, l_ce, acc):
+        return START_BAD_TENSION
+    return START_OK
+
+
+@kernel(_nrt=False)
 def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, record_steps,
                     t_end, rtol, atol, h_fixed, h_max, state, t_h, rec_t, rec_q, rec_v, rec_a,
                     rec_l, rec_vce, rec_lmtu, rec_u, k, work):

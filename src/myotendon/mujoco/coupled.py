@@ -32,6 +32,7 @@ from myotendon.checks import column, positive
 from myotendon.errors import ParameterError, SimulationFailedWarning, bad
 from myotendon.mtu import equilibrium, forces_array, formulation_code, tension, velocities
 from myotendon.mujoco import adaptive as ad
+from myotendon.mujoco._capi import timer_off
 from myotendon.mujoco.result import SimulationResult
 from myotendon.mujoco.stages import RUNNING
 from myotendon.params import P_TAU, P_TAU_DEACT
@@ -73,6 +74,11 @@ def piecewise_excitation(excitation: Any, n: int, duration: float, dt: float) ->
     """
     if isinstance(excitation, Excitation):
         return excitation
+    if isinstance(excitation, (int, float)):  # held from the start (the common case, quick)
+        u = float(excitation)
+        if not np.isfinite(u):
+            raise bad("excitation", "finite", "a non-finite value")
+        return Excitation(breaks=np.zeros(1), rows=np.full((1, n), min(max(u, 0.0), 1.0)))
     if callable(excitation):
         k = np.arange(int(np.ceil(duration / dt - 1e-9)) + 1)
         rows = np.array([np.broadcast_to(np.asarray(excitation(float(i * dt)), dtype=float), (n,))
@@ -106,9 +112,9 @@ def _check_scope(model: Any) -> None:
                              f"the muscles'; the error-controlled method drives the muscles' only")
 
 
-def _initial_state(model: Any, excitation: Excitation, qpos0: ArrayLike | None,
-                   qvel0: ArrayLike | None, key: str | None, a0: ArrayLike | None,
-                   formulation: str):
+def _start_pose(model: Any, excitation: Excitation, qpos0: ArrayLike | None,
+                qvel0: ArrayLike | None, key: str | None, a0: ArrayLike | None):
+    """The run's first ``(q, v, a)``, validated."""
     m = model.mj_model
     n = model.n_muscles
     if key is not None:
@@ -122,6 +128,13 @@ def _initial_state(model: Any, excitation: Excitation, qpos0: ArrayLike | None,
         v = np.zeros(m.nv) if qvel0 is None else column("qvel0", qvel0, m.nv).copy()
     a = excitation.rows[0].copy() if a0 is None else column("a0", a0, n, low=0.0,
                                                             high=1.0).copy()
+    return q, v, a
+
+
+def _initial_state(model: Any, excitation: Excitation, qpos0: ArrayLike | None,
+                   qvel0: ArrayLike | None, key: str | None, a0: ArrayLike | None,
+                   formulation: str):
+    q, v, a = _start_pose(model, excitation, qpos0, qvel0, key, a0)
     l_mtu = model.lengths(q)
     l_ce = equilibrium(model.muscles, l_mtu, a, formulation=formulation)
     return q, v, a, l_ce
@@ -131,7 +144,8 @@ def _t_eval(t_eval: ArrayLike | None, duration: float) -> NDArray[np.float64]:
     if t_eval is None:
         return np.empty(0)
     te = np.asarray(t_eval, dtype=np.float64).ravel()
-    if np.any(np.diff(te) <= 0) or (te.size and (te[0] < 0 or te[-1] > duration * (1 + 1e-12))):
+    if te.size and (not (te[1:] > te[:-1]).all() or not te[0] >= 0
+                    or not te[-1] <= duration * (1 + 1e-12)):
         raise bad("t_eval", f"increasing times in [0, {duration!r}]", "other values")
     return te
 
@@ -185,17 +199,23 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     exc = piecewise_excitation(excitation, n, duration, dt)
     form_name = formulation
     form = formulation_code(formulation)
-    q, v, a, l_ce = _initial_state(model, exc, qpos0, qvel0, key, a0, formulation)
-    d = _data(model)
-    body = ad.Body(m._address, d._address, d.qpos, d.qvel, d.qacc, d.ctrl, d.ten_length)
+    q, v, a = _start_pose(model, exc, qpos0, qvel0, key, a0)
+    d, body = _data(model)
     width = max(m.nv, n)
     state = np.zeros((6, width))
-    state[0, :m.nv], state[1, :m.nv], state[3, :n], state[4, :n] = q, v, a, l_ce
+    state[0, :m.nv], state[1, :m.nv], state[3, :n] = q, v, a
     ten_id, act_id, p = model.tendon_ids, model.actuator_ids, model.muscles.packed
     l_mtu0 = np.empty(n)
-    if not ad.start_rates(body, ten_id, act_id, p, state[0, :m.nv], state[1, :m.nv],
-                          state[4, :n], state[2, :m.nv], l_mtu0):
+    # lengths, static equilibrium and the first rates in one compiled call (the set-up is
+    # charged to every run, and short runs are many); a failure is explained by the checked
+    # Python path
+    start = ad.start_state(body, ten_id, act_id, p, form, state[0, :m.nv], state[1, :m.nv],
+                           state[3, :n], state[4, :n], state[2, :m.nv], l_mtu0)
+    if start == ad.START_NO_EQUILIBRIUM:
+        equilibrium(model.muscles, model.lengths(q), a, formulation=formulation)
+    if start != ad.START_OK:
         raise ParameterError("the initial state gives a non-finite or absurd tension")
+    l_ce = state[4, :n].copy()
     te = _t_eval(t_eval, duration)
     record_steps = te.size == 0
     rows = max(16, te.size + 1) if not record_steps else 4096
@@ -205,28 +225,34 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     k[ad.K_ROW] = 1
     t_h = np.array([0.0, min(1e-4, duration) if h_fixed == 0 else h_fixed])
     work = np.zeros((ad.N_WORK, width))
-    while True:
-        ad.integrate_chunk(body, ten_id, act_id, p, form, exc.rows, exc.breaks, te,
-                           record_steps, duration, rtol, atol_arr, float(h_fixed),
-                           float(h_max), state, t_h, rec.t, rec.q, rec.v, rec.a, rec.l,
-                           rec.vce, rec.lmtu, rec.u, k, work)
-        if k[ad.K_STATUS] != RUNNING or t_h[0] >= duration:
-            break
-        rec.grow()
+    # MuJoCo's profiling timer off while the method runs: it would read the clock twice per
+    # stage of every evaluation, and the method never reads mjData.timer (_capi.timer_off)
+    with timer_off():
+        while True:
+            ad.integrate_chunk(body, ten_id, act_id, p, form, exc.rows, exc.breaks, te,
+                               record_steps, duration, rtol, atol_arr, float(h_fixed),
+                               float(h_max), state, t_h, rec.t, rec.q, rec.v, rec.a, rec.l,
+                               rec.vce, rec.lmtu, rec.u, k, work)
+            if k[ad.K_STATUS] != RUNNING or t_h[0] >= duration:
+                break
+            rec.grow()
     return _result(model, rec, k, t_h[0], duration, exc, form, form_name, method, rtol,
                    atol_arr, h_fixed, dt, t_start)
 
 
-def _data(model: Any) -> mujoco.MjData:
-    """The model's MjData for error-controlled runs, made once (allocating one costs
-    milliseconds, more than a short run) and reset for each run."""
-    d = getattr(model, "_coupled_data", None)
-    if d is None:
-        d = mujoco.MjData(model.mj_model)
-        model._coupled_data = d
+def _data(model: Any) -> tuple[mujoco.MjData, ad.Body]:
+    """The model's MjData for error-controlled runs and the method's view of it, made once
+    (allocating one costs milliseconds, more than a short run) and reset for each run."""
+    cached = getattr(model, "_coupled_data", None)
+    m = model.mj_model
+    if cached is None:
+        d = mujoco.MjData(m)
+        cached = (d, ad.Body(m._address, d._address, d.qpos, d.qvel, d.qacc, d.ctrl,
+                             d.ten_length))
+        model._coupled_data = cached
     else:
-        mujoco.mj_resetData(model.mj_model, d)
-    return d
+        mujoco.mj_resetData(m, cached[0])
+    return cached
 
 
 class _Record:
