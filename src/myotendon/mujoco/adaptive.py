@@ -114,7 +114,7 @@ rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics 
 current excitation segment, next output time, Newton iterations of the fibre stages (balance
 evaluations)."""
 N_K = 9
-N_WORK = 30
+N_WORK = 31
 """Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
@@ -244,6 +244,9 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
     u = work[25, :n]
     # the largest magnitude of each component so far (the error's relative scale)
     y_max = work[26:30]
+    # each fibre rate's slope at the step's start [m/s^2], from the last step's last two
+    # stages (Newton's first guess at the first stage)
+    dv_ce = work[30, :n]
 
     t = t_h[0]
     h = t_h[1]
@@ -269,7 +272,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
         if clipped:
             h_try = stop - t
         ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
-                       ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
+                       dv_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
         if not ok:
             k[K_FAILED] += 1
             h = 0.25 * h_try
@@ -297,6 +300,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
             a[i] = a_s[i]
             l_ce[i] = l_s[i]
             v_ce[i] = ki_l[4, i]
+            dv_ce[i] = (ki_l[4, i] - ki_l[3, i]) / (0.5 * h_try)
             y_max[2, i] = max(y_max[2, i], a[i])
             y_max[3, i] = max(y_max[3, i], l_ce[i])
         t = stop if clipped else t + h_try
@@ -326,8 +330,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
 
 
 @kernel(inline="always")
-def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, ke_q, ke_v, ki_a,
-              ki_l, qs, vs, a_s, l_s, l_mtu, k):
+def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_ce, ke_q, ke_v,
+              ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k):
     """One ARS(4,4,3) step of size ``h`` from ``(q, v, a, l_ce)`` with ``acc`` its rates; the
     stage values of the last stage (the new state) are left in ``qs, vs, a_s, l_s`` and every
     stage's rates in ``ke_*``, ``ki_*``. Returns False on a non-finite or absurd stage."""
@@ -366,7 +370,7 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, ke_
             a_i = min(max(a_i, 0.0), 1.0)
             # Newton starts from the last stage's fibre rate (the step's start: the last step's
             # end rate)
-            v_guess = ki_l[s - 1, i] if s > 1 else ki_l[0, i]
+            v_guess = _rate_guess(ki_l, s, i, dv_ce[i], h)
             l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
             k[K_NEWTON] += it
             ki_a[s, i] = (a_i - known_a) / hg
@@ -379,6 +383,20 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, ke_
         for j in range(nv):
             ke_q[s, j] = vs[j]
     return True
+
+
+@kernel(inline="always")
+def _rate_guess(ki_l, s, i, slope, h):
+    """Newton's first fibre rate at stage ``s``: the earlier stages' rates extrapolated
+    linearly to the stage's time (abscissae 0, 1/2, 2/3, 1/2, 1); at the first stage, the
+    step's start rate and its ``slope`` from the last step."""
+    if s == 1:
+        return ki_l[0, i] + slope * (0.5 * h)
+    if s == 2:
+        return ki_l[1, i] + (ki_l[1, i] - ki_l[0, i]) / 3.0
+    if s == 3:
+        return ki_l[1, i]
+    return ki_l[2, i] + 2.0 * (ki_l[2, i] - ki_l[3, i])
 
 
 @kernel(inline="always")
