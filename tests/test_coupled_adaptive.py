@@ -147,3 +147,34 @@ def test_error_scale_uses_the_largest_magnitude_so_far():
     expected = abs(1e-3 * w) / (1e-9 + 1e-6 * 0.5) / 2.0  # RMS over 4 components
     assert norm(0.5) == pytest.approx(expected, rel=1e-12)
     assert norm(0.0) == pytest.approx(norm(0.5) * (1e-9 + 0.5e-6) / 1e-9, rel=1e-12)
+
+
+def test_first_state_matches_the_checked_equilibrium(arm):
+    # the compiled set-up (lengths, static equilibrium, first rates in one call) starts every
+    # fibre where the validated Python equilibrium puts it
+    from myotendon.mtu import equilibrium
+
+    q0 = arm.mj_model.qpos0 + 0.3
+    a0 = np.linspace(0.0, 1.0, arm.n_muscles)
+    res = arm.simulate(0.01, 0.2, method="ars443", qpos0=q0, a0=a0, t_eval=[0.01])
+    expected = equilibrium(arm.muscles, arm.lengths(q0), a0)
+    np.testing.assert_array_equal(res.muscles.l_ce[0], expected)
+    np.testing.assert_array_equal(res.muscles.l_mtu[0], arm.lengths(q0))
+
+
+def test_no_equilibrium_at_the_start_is_named(mass):
+    from myotendon.errors import EquilibriumError
+
+    # a path shorter than the balanced fibre: the checked equilibrium names muscle and length
+    with pytest.raises(EquilibriumError, match="lifter.*l_mtu"):
+        mass.simulate(0.01, 0.3, method="ars443", qpos0=[0.44])
+
+
+def test_mujoco_timer_is_back_after_a_run(mass):
+    # the run switches MuJoCo's profiling timer off (it reads the clock at every stage) and
+    # puts it back
+    from myotendon.mujoco import _capi
+
+    before = _capi._MJCB_TIME.value
+    mass.simulate(0.05, square, method="ars443", rtol=1e-6, atol=1e-8)
+    assert _capi._MJCB_TIME.value == before
