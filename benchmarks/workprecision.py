@@ -10,8 +10,8 @@ Runge-Kutta-Merson at accuracy 1e-11), the copies being identical. Both engines 
 sample time (OpenSim's Manager.integrate to each sample; ours t_eval), so both have a step of at
 most 10 ms and both meet the square wave's switches exactly.
 
-Methods: ours ``ars443`` (the error-controlled third-order method, rtol 1e-2 ... 1e-10, atol =
-rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
+Methods: ours ``ars443`` and ``ark436`` (the error-controlled third- and fourth-order methods,
+rtol 1e-2 ... 1e-10, atol = rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
 muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
 and RungeKutta3 at accuracy 1e-2 ... 1e-9. Time: the whole call per simulated second (ours:
 simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the calling thread
@@ -21,9 +21,10 @@ simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the
 2-5x the CPU time, unevenly between the two engines' processes, so CPU time is the default.
 An integrator's sweep stops once its error is below a tenth of the smallest level.
 
-Cost ratio at an error level: the cheapest OpenSim integrator's time over ours
-(``ars443``), each read off its front by log-log interpolation between measured points
-(a level outside a front's measured range is reported as not reached).
+Cost ratio at an error level: the cheapest OpenSim integrator's time over ours (a table for
+``ars443``, one for ``ark436`` and one for the cheaper of the two at each level), each read off
+its front by log-log interpolation between measured points (a level outside a front's measured
+range is reported as not reached).
 
     python benchmarks/workprecision.py [--repeats 3] [--quick] [--clock cpu|wall]
 
@@ -68,6 +69,7 @@ SAMPLE = 0.01
 DURATION = 1.0
 OPENSIM_METHODS = ("rkmerson", "rkfeldberg", "rk3")
 OPENSIM_ACCURACY = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+OURS_METHODS = ("ars443", "ark436")
 OURS_RTOL = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 FIXED_DT = (1e-3, 2e-4, 1e-4, 2e-5, 1e-5)
 
@@ -113,27 +115,35 @@ def front_cost(points: list[tuple[float, float]], level: float) -> float:
     return best
 
 
+def _cheapest(fronts: list[list[tuple[float, float]]], level: float) -> float:
+    """The smallest :func:`front_cost` of several fronts at ``level`` (NaN if none reaches it)."""
+    costs = [front_cost(pts, level) for pts in fronts]
+    return min(costs, key=lambda w: w if np.isfinite(w) else np.inf, default=np.nan)
+
+
 def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
               end_only: bool = False) -> dict:
     grid = (np.array([DURATION]) if end_only
             else np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE)
     exc = timed_excitation(scene, n)
-    out = {"ars443": [], "implicit": []}
+    out: dict = {method: [] for method in OURS_METHODS}
+    out["implicit"] = []
     rtols = OURS_RTOL[::2] if quick else OURS_RTOL
-    for rtol in rtols:
-        walls, cpus, err, cnt = [], [], float("nan"), {}
-        while len(walls) < repeats and sum(walls) < 5.0:
-            t0, c0 = time.perf_counter(), time.thread_time()
-            res = model.simulate(DURATION, exc, method="ars443", rtol=rtol, atol=rtol / 100,
-                                 t_eval=grid)
-            cpus.append(time.thread_time() - c0)
-            walls.append(time.perf_counter() - t0)
-            err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
-                        else np.max(np.abs(res.qpos[:, 0] - ref_q)))
-            cnt = res.counters
-        out["ars443"].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
-            np.min(walls)) / DURATION, "cpu_per_sim_s": float(np.min(cpus)) / DURATION,
-            "counters": cnt})
+    for method in OURS_METHODS:
+        for rtol in rtols:
+            walls, cpus, err, cnt = [], [], float("nan"), {}
+            while len(walls) < repeats and sum(walls) < 5.0:
+                t0, c0 = time.perf_counter(), time.thread_time()
+                res = model.simulate(DURATION, exc, method=method, rtol=rtol, atol=rtol / 100,
+                                     t_eval=grid)
+                cpus.append(time.thread_time() - c0)
+                walls.append(time.perf_counter() - t0)
+                err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
+                            else np.max(np.abs(res.qpos[:, 0] - ref_q)))
+                cnt = res.counters
+            out[method].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
+                np.min(walls)) / DURATION, "cpu_per_sim_s": float(np.min(cpus)) / DURATION,
+                "counters": cnt})
     for dt in (FIXED_DT[::2] if quick else FIXED_DT):
         every = round((DURATION if end_only else SAMPLE) / dt)
         table = timed_excitation(scene, n, dt)
@@ -199,6 +209,7 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool,
     fig, axes = plt.subplots(2, len(sizes), figsize=(4.4 * len(sizes), 7.5), sharex=True,
                              sharey=True, squeeze=False)
     styles = {"ars443": ("C0", "o-", "ours: ars443 (adaptive, 3rd order)"),
+              "ark436": ("C9", "*-", "ours: ark436 (adaptive, 4th order)"),
               "implicit": ("C0", "s:", "ours: fixed-step implicit"),
               "rkmerson": ("C3", "^-", "OpenSim RK-Merson"),
               "rkfeldberg": ("C1", "v-", "OpenSim RK-Feldberg"),
@@ -218,7 +229,7 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool,
                 color, fmt, label = styles[name]
                 x, y = zip(*pts)
                 ax.loglog(x, y, fmt, color=color, label=label, ms=4,
-                          alpha=1.0 if name in ("ars443", "rkmerson") else 0.6)
+                          alpha=1.0 if name in ("ars443", "ark436", "rkmerson") else 0.6)
             for lv in LEVELS:
                 ax.axhline(lv, color="0.85", lw=0.6, zorder=0)
             ax.set_title(f"{scene} excitation, n = {n}")
@@ -292,45 +303,52 @@ def main(argv: list[str] | None = None) -> int:
                     ref_q = ref.qpos[:, 0]
                     print(f"{scene}: our reference (DOP853, rtol 1e-13) in "
                           f"{time.perf_counter() - t0:.1f} s", flush=True)
-                # compile both paths before any clock starts
-                model.simulate(0.01, timed_excitation(scene, n), method="ars443")
+                # compile every path before any clock starts
+                for method in OURS_METHODS:
+                    model.simulate(0.01, timed_excitation(scene, n), method=method)
                 warm = timed_excitation(scene, n, FIXED_DT[0])
                 model.simulate(0.01, warm[:11] if np.ndim(warm) else warm, dt=FIXED_DT[0],
                                every=10, moment_arms=False)
                 ours = ours_runs(model, scene, n, ref_q, args.repeats, args.quick,
                                  args.end_only)
-                for p in ours["ars443"]:
-                    print(f"  ours {scene} n={n} ars443 rtol {p['rtol']:g}: err "
-                          f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s wall, "
-                          f"{p['cpu_per_sim_s'] * 1e3:.2f} ms/s CPU, {p['counters']}",
-                          flush=True)
+                for method in OURS_METHODS:
+                    for p in ours[method]:
+                        print(f"  ours {scene} n={n} {method} rtol {p['rtol']:g}: err "
+                              f"{p['err_m']:.2e} m, {p['wall_per_sim_s'] * 1e3:.2f} ms/s wall, "
+                              f"{p['cpu_per_sim_s'] * 1e3:.2f} ms/s CPU, {p['counters']}",
+                              flush=True)
                 osr = opensim_runs(scene, n, cache, args.fresh, args.quick, args.repeats,
                                    args.end_only)
                 cache_path.write_text(json.dumps(cache, indent=1) + "\n")
                 results[scene][str(n)] = {"ours": ours, "opensim": osr}
     ratios: dict = {}
-    print(f"\ncost ratio = {args.clock} time of OpenSim's cheapest integrator / ours (ars443) "
-          "at each error level (target >= 10); '-' = a front does not reach the level")
-    print(f"{'scene':>9} {'n':>4} " + " ".join(f"{lv:>9.0e}" for lv in LEVELS))
-    for scene in SCENES:
-        for n in sizes:
-            row = results[scene][str(n)]
-            key = f"{args.clock}_per_sim_s"
-            ours_pts = [(p["err_m"], p[key]) for p in row["ours"]["ars443"]]
-            os_runs = row["opensim"] if "error" not in row["opensim"] else {}
-            cells = []
-            for lv in LEVELS:
-                w_ours = front_cost(ours_pts, lv)
-                w_os = min((front_cost([(p["err_m"], p[key]) for p in runs
-                                        if "err_m" in p and key in p], lv)
-                            for runs in os_runs.values()),
-                           key=lambda w: w if np.isfinite(w) else np.inf, default=np.nan)
-                ratio = w_os / w_ours if np.isfinite(w_os) and np.isfinite(w_ours) else np.nan
-                ratios.setdefault(scene, {}).setdefault(str(n), {})[f"{lv:.0e}"] = {
-                    "ratio": ratio, "clock": args.clock, "ours_ms_per_s": w_ours * 1e3,
-                    "opensim_best_ms_per_s": w_os * 1e3}
-                cells.append(f"{ratio:9.1f}" if np.isfinite(ratio) else f"{'-':>9}")
-            print(f"{scene:>9} {n:>4} " + " ".join(cells))
+    key = f"{args.clock}_per_sim_s"
+    for ours_name in (*OURS_METHODS, "best"):
+        label = ("the cheaper of ours at each level" if ours_name == "best" else ours_name)
+        print(f"\ncost ratio = {args.clock} time of OpenSim's cheapest integrator / ours "
+              f"({label}) at each error level (target >= 10); '-' = a front does not reach "
+              "the level")
+        print(f"{'scene':>9} {'n':>4} " + " ".join(f"{lv:>9.0e}" for lv in LEVELS))
+        for scene in SCENES:
+            for n in sizes:
+                row = results[scene][str(n)]
+                names = OURS_METHODS if ours_name == "best" else (ours_name,)
+                os_runs = row["opensim"] if "error" not in row["opensim"] else {}
+                cells = []
+                for lv in LEVELS:
+                    w_ours = _cheapest([[(p["err_m"], p[key]) for p in row["ours"][m]]
+                                        for m in names], lv)
+                    w_os = _cheapest([[(p["err_m"], p[key]) for p in runs
+                                       if "err_m" in p and key in p]
+                                      for runs in os_runs.values()], lv)
+                    ratio = (w_os / w_ours if np.isfinite(w_os) and np.isfinite(w_ours)
+                             else np.nan)
+                    ratios.setdefault(ours_name, {}).setdefault(scene, {}).setdefault(
+                        str(n), {})[f"{lv:.0e}"] = {
+                        "ratio": ratio, "clock": args.clock, "ours_ms_per_s": w_ours * 1e3,
+                        "opensim_best_ms_per_s": w_os * 1e3}
+                    cells.append(f"{ratio:9.1f}" if np.isfinite(ratio) else f"{'-':>9}")
+                print(f"{scene:>9} {n:>4} " + " ".join(cells))
     tag = "_end" if args.end_only else ""
     img = HERE.parent / "docs" / "images" / f"workprecision{tag}.png"
     figure(results, img, sizes, args.end_only, args.clock)

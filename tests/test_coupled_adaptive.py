@@ -45,13 +45,14 @@ def test_third_order_on_a_smooth_scene(mass):
     assert np.all(orders > 2.8), orders
 
 
+@pytest.mark.parametrize("method", ["ars443", "ark436"])
 @pytest.mark.parametrize("excitation", [0.3, square], ids=["constant", "square"])
-def test_error_follows_the_tolerance(mass, excitation):
+def test_error_follows_the_tolerance(mass, excitation, method):
     grid = np.arange(0, 51) * 0.01
     ref = coupled_reference(mass, 0.5, excitation, t_eval=grid)
     errs, steps = [], []
     for rtol in (1e-4, 1e-6, 1e-8):
-        res = mass.simulate(0.5, excitation, method="ars443", rtol=rtol, atol=rtol / 100,
+        res = mass.simulate(0.5, excitation, method=method, rtol=rtol, atol=rtol / 100,
                             t_eval=grid)
         assert res.success and res.counters["failed"] == 0
         np.testing.assert_allclose(res.t, grid, rtol=0, atol=1e-12)
@@ -62,6 +63,43 @@ def test_error_follows_the_tolerance(mass, excitation):
     assert errs[0] > errs[1] > errs[2], errs
     assert steps[0] < steps[1] < steps[2]
     assert errs[2] < 1e-7 and errs[1] < 1e-5, errs
+
+
+def test_fourth_order_on_a_smooth_scene(mass):
+    # the scene of the third-order test, by "ark436" (every muscle active, so every step is an
+    # ARK4(3)6L[2]SA step)
+    T = 0.1
+    ref = coupled_reference(mass, T, 0.8, a0=0.3, t_eval=[T])
+    errs = []
+    for n_steps in (20, 40, 80, 160):
+        res = simulate_coupled(mass, T, 0.8, a0=0.3, h_fixed=T / n_steps, t_eval=[T],
+                               method="ark436")
+        assert res.counters["steps"] == n_steps
+        assert res.counters["evaluations"] == 6 * n_steps
+        errs.append(abs(res.qpos[-1, 0] - ref.qpos[-1, 0]))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 3.7), orders
+
+
+def test_ark436_tableaus_have_their_orders():
+    # the coefficients as typed: order 4 for each part and for the coupling, the embedded
+    # weights order 3, both explicit-first, the implicit part stiffly accurate
+    from myotendon.mujoco import adaptive as ad
+
+    ae, ai, b, d, c = ad.AE4, ad.AI4, ad.B4, ad.D4, ad.C4
+    np.testing.assert_allclose(ai.sum(axis=1), c, atol=1e-15)
+    np.testing.assert_allclose(ai[5], b, atol=0)
+    assert np.all(np.triu(ae) == 0) and ai[0, 0] == 0 and np.all(np.diag(ai)[1:] == 0.25)
+    for a_ in (ae, ai):
+        for w, order in ((b, 4), (d, 3)):
+            conditions = [w.sum() - 1, w @ c - 1 / 2, w @ c**2 - 1 / 3, w @ a_ @ c - 1 / 6]
+            if order == 4:
+                conditions += [w @ c**3 - 1 / 4, w @ (c * (a_ @ c)) - 1 / 8,
+                               w @ a_ @ c**2 - 1 / 12, w @ a_ @ a_ @ c - 1 / 24]
+            np.testing.assert_allclose(conditions, 0, atol=1e-15)
+    coupling = [b @ ae @ ai @ c - 1 / 24, b @ ai @ ae @ c - 1 / 24, b @ ae @ ae @ c - 1 / 24,
+                b @ (c * (ai @ c)) - 1 / 8]
+    np.testing.assert_allclose(coupling, 0, atol=1e-15)
 
 
 def test_steps_end_on_excitation_changes(mass):
@@ -81,7 +119,8 @@ def test_piecewise_excitation_breaks_only_where_it_changes():
     assert e.rows[:, 0].tolist() == [0.2, 0.0, 1.0]  # clamped to [0, 1]
 
 
-def test_through_zero_activation_the_arm_never_fails(arm):
+@pytest.mark.parametrize("method", ["ars443", "ark436"])
+def test_through_zero_activation_the_arm_never_fails(arm, method):
     # random excitations held 0.1 s, 40 % of them exactly zero; muscles start at a = 0 where the
     # first row is zero: the fibre is at the singular point of the explicit relation, which the
     # method never evaluates
@@ -90,7 +129,7 @@ def test_through_zero_activation_the_arm_never_fails(arm):
     rows[rng.uniform(size=rows.shape) < 0.4] = 0.0
     rows[0, :3] = 0.0
     table = np.repeat(rows, 100, axis=0)
-    res = arm.simulate(6.0, table, method="ars443", rtol=1e-5, atol=1e-7,
+    res = arm.simulate(6.0, table, method=method, rtol=1e-5, atol=1e-7,
                        t_eval=np.arange(0, 601) * 0.01)
     assert res.success, res.message
     assert res.counters["failed"] == 0

@@ -59,7 +59,7 @@ from numpy.typing import NDArray
 from myotendon._jit import kernel
 from myotendon.integrate import implicit_bracket
 from myotendon.mtu import (EQ_OK, L_CE_MIN_NORM, STEP_R_TOL, equilibrium_kernel, solve_balance,
-                           tension)
+                           tension, v_ce_explicit)
 from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco into LLVM's symbol table)
 from myotendon.mujoco.stages import DIVERGED, DIVERGED_F_NORM, QMAX, RUNNING
 from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT
@@ -108,13 +108,52 @@ B_HAT_E = np.array([0.5, 0.0, 0.0, 0.0, 0.5])
 """Embedded weights of the explicit part: the trapezoidal rule (the rate at the step's end is
 the next step's first stage, computed anyway)."""
 
+# --- the tableaus of "ark436" (Kennedy & Carpenter 2003, ARK4(3)6L[2]SA) -----------------------
+
+AE4 = np.zeros((6, 6))
+AE4[1, 0] = 1 / 2
+AE4[2, :2] = [13861 / 62500, 6889 / 62500]
+AE4[3, :3] = [-116923316275 / 2393684061468, -2731218467317 / 15368042101831,
+              9408046702089 / 11113171139209]
+AE4[4, :4] = [-451086348788 / 2902428689909, -2682348792572 / 7519795681897,
+              12662868775082 / 11960479115383, 3355817975965 / 11060851509271]
+AE4[5, :5] = [647845179188 / 3216320057751, 73281519250 / 8382639484533,
+              552539513391 / 3454668386233, 3354512671639 / 8306763924573, 4040 / 17871]
+"""Explicit tableau of ARK4(3)6L[2]SA (the body)."""
+AI4 = np.zeros((6, 6))
+AI4[1, :2] = [1 / 4, 1 / 4]
+AI4[2, :3] = [8611 / 62500, -1743 / 31250, 1 / 4]
+AI4[3, :4] = [5012029 / 34652500, -654441 / 2922500, 174375 / 388108, 1 / 4]
+AI4[4, :5] = [15267082809 / 155376265600, -71443401 / 120774400, 730878875 / 902184768,
+              2285395 / 8070912, 1 / 4]
+AI4[5, :6] = [82889 / 524892, 0.0, 15625 / 83664, 69875 / 102672, -2260 / 8211, 1 / 4]
+"""Implicit tableau of ARK4(3)6L[2]SA (the muscles), diagonal 1/4, stiffly accurate: its last
+row is the weights of both parts."""
+B4 = AI4[5].copy()
+"""Weights of both parts of ARK4(3)6L[2]SA (fourth order)."""
+D4 = np.array([4586570599 / 29645900160, 0.0, 178811875 / 945068544, 814220225 / 1159782912,
+               -3700637 / 11593932, 61727 / 225920])
+"""Embedded weights of ARK4(3)6L[2]SA (third order)."""
+C4 = AE4.sum(axis=1)
+"""Abscissae of ARK4(3)6L[2]SA."""
+GAMMA4 = 0.25
+A_MIN_ARK = 0.01
+"""Smallest activation at a step's start at which ``"ark436"`` takes its own step; below it (in
+any muscle) the step is an ARS(4,4,3) step, which never evaluates the fibre rate of a known
+state (docs/model.md §9)."""
+ERR_E3 = np.concatenate([AE[4] - B_HAT_E, [0.0]])
+ERR_I3 = np.concatenate([AI[4] - B_HAT_I, [0.0]])
+ERR_4 = B4 - D4
+SCHEMES = ("ars443", "ark436")
+"""The methods of :func:`integrate_chunk` (its ``scheme`` argument is the index)."""
+
 K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON = range(9)
 """Indices into the counters of :func:`integrate_chunk`: status, next record row, accepted,
 rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics evaluations,
 current excitation segment, next output time, Newton iterations of the fibre stages (balance
 evaluations)."""
 N_K = 9
-N_WORK = 31
+N_WORK = 37
 """Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
@@ -209,7 +248,7 @@ def start_state(body, ten_id, act_id, p, form, q, v, a, l_ce, acc, l_mtu):
 
 
 @kernel(_nrt=False)
-def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, record_steps,
+def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_out, record_steps,
                     t_end, rtol, atol, h_fixed, h_max, state, t_h, rec_t, rec_q, rec_v, rec_a,
                     rec_l, rec_vce, rec_lmtu, rec_u, k, work):
     """Integrate from ``t_h[0]`` toward ``t_end`` until the end or a full record.
@@ -232,21 +271,24 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
     v_ce = state[5, :n]
     # stage arrays: rates of the explicit part (velocity, acceleration) and of the implicit
     # part (activation, fibre) at each of the five stages
-    ke_q = work[0:5, :nv]
-    ke_v = work[5:10, :nv]
-    ki_a = work[10:15, :n]
-    ki_l = work[15:20, :n]
-    qs = work[20, :nv]
-    vs = work[21, :nv]
-    a_s = work[22, :n]
-    l_s = work[23, :n]
-    l_mtu = work[24, :n]
-    u = work[25, :n]
+    ke_q = work[0:6, :nv]
+    ke_v = work[6:12, :nv]
+    ki_a = work[12:18, :n]
+    ki_l = work[18:24, :n]
+    qs = work[24, :nv]
+    vs = work[25, :nv]
+    a_s = work[26, :n]
+    l_s = work[27, :n]
+    l_mtu = work[28, :n]
+    u = work[29, :n]
     # the largest magnitude of each component so far (the error's relative scale)
-    y_max = work[26:30]
+    y_max = work[30:34]
     # each fibre rate's slope at the step's start [m/s^2], from the last step's last two
     # stages (Newton's first guess at the first stage)
-    dv_ce = work[30, :n]
+    dv_ce = work[34, :n]
+    # "ark436": the step's end state of the body (its last stage is not the end state)
+    q_end = work[35, :nv]
+    v_end = work[36, :nv]
 
     t = t_h[0]
     h = t_h[1]
@@ -271,8 +313,18 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
         clipped = t + h_try >= stop - 1e-12 * max(1.0, abs(stop))
         if clipped:
             h_try = stop - t
-        ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
-                       dv_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
+        four = scheme == 1
+        if four:
+            for i in range(n):
+                if a[i] < A_MIN_ARK:
+                    four = False
+        if four:
+            ok = _ark_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
+                           dv_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, q_end,
+                           v_end, k)
+        else:
+            ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
+                           dv_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
         if not ok:
             k[K_FAILED] += 1
             h = 0.25 * h_try
@@ -280,32 +332,59 @@ def integrate_chunk(body, ten_id, act_id, p, form, u_rows, t_breaks, t_out, reco
                 k[K_STATUS] = DIVERGED
                 break
             continue
+        expo = 0.25 if four else 1.0 / 3.0
         if h_fixed > 0.0:
             err = 0.0
+        elif four:
+            err = _scaled_error(h_try, 6, ERR_4, ERR_4, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l,
+                                q_end, v_end, a_s, l_s, y_max, rtol, atol)
         else:
             err = _error_norm(h_try, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s,
                               y_max, rtol, atol)
         if err > 1.0:
             k[K_REJECTED] += 1
-            h = h_try * max(0.2, 0.9 * err ** (-1.0 / 3.0))
+            h = h_try * max(0.2, 0.9 * err ** (-expo))
             continue
-        # accept: the last stage is the new state (both tableaus are stiffly accurate)
+        if four:
+            # the rates at the end state (the next step's first stage): the body's last stage
+            # is not the end state, so one more evaluation; its rows 1 of ke_v and ki_l are
+            # free now
+            k[K_EVALS] += 1
+            if not _end_rates(body, ten_id, act_id, p, form, q_end, v_end, a_s, l_s, l_mtu,
+                              ke_v[1], ki_l[1]):
+                k[K_FAILED] += 1
+                h = 0.25 * h_try
+                if not h >= H_MIN or h_fixed > 0.0:
+                    k[K_STATUS] = DIVERGED
+                    break
+                continue
+            for j in range(nv):
+                q[j] = q_end[j]
+                v[j] = v_end[j]
+                acc[j] = ke_v[1, j]
+            for i in range(n):
+                dv_ce[i] = (ki_l[1, i] - ki_l[4, i]) / ((1.0 - C4[4]) * h_try)
+                v_ce[i] = ki_l[1, i]
+        else:
+            # the last stage is the new state (both tableaus are stiffly accurate)
+            for j in range(nv):
+                q[j] = qs[j]
+                v[j] = vs[j]
+                acc[j] = ke_v[4, j]
+            for i in range(n):
+                v_ce[i] = ki_l[4, i]
+                dv_ce[i] = (ki_l[4, i] - ki_l[3, i]) / (0.5 * h_try)
         for j in range(nv):
-            q[j] = qs[j]
-            v[j] = vs[j]
-            acc[j] = ke_v[4, j]
             y_max[0, j] = max(y_max[0, j], abs(q[j]))
             y_max[1, j] = max(y_max[1, j], abs(v[j]))
         for i in range(n):
             a[i] = a_s[i]
             l_ce[i] = l_s[i]
-            v_ce[i] = ki_l[4, i]
-            dv_ce[i] = (ki_l[4, i] - ki_l[3, i]) / (0.5 * h_try)
             y_max[2, i] = max(y_max[2, i], a[i])
             y_max[3, i] = max(y_max[3, i], l_ce[i])
         t = stop if clipped else t + h_try
         k[K_ACCEPTED] += 1
-        factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-1.0 / 3.0)))
+        factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
         # a step cut short by an event or an output keeps the size the error asked for
         h_next = h_try * factor
         h = max(h, h_next) if clipped else h_next
@@ -401,30 +480,119 @@ def _rate_guess(ki_l, s, i, slope, h):
 
 @kernel(inline="always")
 def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, y_max, rtol, atol):
-    """RMS of the scaled difference between the third-order step and its embedded pair; each
-    component's scale ``atol + rtol max(|y_old|, |y_new|, |y|_max so far)`` (``y_max`` rows:
-    ``q``, ``v``, ``a``, ``l_ce``)."""
+    """RMS of the scaled difference between the third-order ARS(4,4,3) step and its embedded
+    pair (:func:`_scaled_error` with its weights)."""
+    return _scaled_error(h, 5, ERR_E3, ERR_I3, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs,
+                         a_s, l_s, y_max, rtol, atol)
+
+
+@kernel(inline="always")
+def _scaled_error(h, n_stages, w_e, w_i, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, q_new, v_new,
+                  a_new, l_new, y_max, rtol, atol):
+    """RMS over every component of ``h sum_r w[r] k_r`` (the step minus its embedded pair; ``w_e``
+    for the body's rates, ``w_i`` for the muscles') scaled by ``atol + rtol max(|y_old|,
+    |y_new|, |y|_max so far)`` (``y_max`` rows: ``q``, ``v``, ``a``, ``l_ce``)."""
     nv = q.shape[0]
     n = a.shape[0]
     total = 0.0
     for j in range(nv):
         eq = 0.0
         ev = 0.0
-        for r in range(5):
-            w = AE[4, r] - B_HAT_E[r]
-            eq += w * ke_q[r, j]
-            ev += w * ke_v[r, j]
-        sq = atol[0] + rtol * max(max(abs(q[j]), abs(qs[j])), y_max[0, j])
-        sv = atol[1] + rtol * max(max(abs(v[j]), abs(vs[j])), y_max[1, j])
+        for r in range(n_stages):
+            eq += w_e[r] * ke_q[r, j]
+            ev += w_e[r] * ke_v[r, j]
+        sq = atol[0] + rtol * max(max(abs(q[j]), abs(q_new[j])), y_max[0, j])
+        sv = atol[1] + rtol * max(max(abs(v[j]), abs(v_new[j])), y_max[1, j])
         total += (h * eq / sq) ** 2 + (h * ev / sv) ** 2
     for i in range(n):
         ea = 0.0
         el = 0.0
-        for r in range(1, 5):
-            w = AI[4, r] - B_HAT_I[r]
-            ea += w * ki_a[r, i]
-            el += w * ki_l[r, i]
-        sa = atol[2] + rtol * max(max(abs(a[i]), abs(a_s[i])), y_max[2, i])
-        sl = atol[3] + rtol * max(max(abs(l_ce[i]), abs(l_s[i])), y_max[3, i])
+        for r in range(n_stages):
+            ea += w_i[r] * ki_a[r, i]
+            el += w_i[r] * ki_l[r, i]
+        sa = atol[2] + rtol * max(max(abs(a[i]), abs(a_new[i])), y_max[2, i])
+        sl = atol[3] + rtol * max(max(abs(l_ce[i]), abs(l_new[i])), y_max[3, i])
         total += (h * ea / sa) ** 2 + (h * el / sl) ** 2
     return (total / (2 * nv + 2 * n)) ** 0.5
+
+
+@kernel(inline="always")
+def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_ce, ke_q, ke_v,
+              ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, q_end, v_end, k):
+    """One ARK4(3)6L[2]SA step of size ``h`` from ``(q, v, a, l_ce)`` with ``acc`` and ``v_ce``
+    its rates (the first stage is explicit in both parts). The muscles' end state (the last
+    stage: the implicit part is stiffly accurate) is left in ``a_s, l_s``, the body's in
+    ``q_end, v_end``, every stage's rates in ``ke_*``, ``ki_*``. Returns False on a non-finite
+    or absurd stage."""
+    nv = q.shape[0]
+    n = a.shape[0]
+    for j in range(nv):
+        ke_q[0, j] = v[j]
+        ke_v[0, j] = acc[j]
+    for i in range(n):
+        tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
+        ki_a[0, i] = (u[i] - a[i]) / tau
+        ki_l[0, i] = v_ce[i]
+    hg = GAMMA4 * h
+    for s in range(1, 6):
+        for j in range(nv):
+            dq = 0.0
+            dv = 0.0
+            for r in range(s):
+                dq += AE4[s, r] * ke_q[r, j]
+                dv += AE4[s, r] * ke_v[r, j]
+            qs[j] = q[j] + h * dq
+            vs[j] = v[j] + h * dv
+            if not (abs(qs[j]) <= QMAX and abs(vs[j]) <= QMAX):
+                return False
+        _positions(body, ten_id, qs, vs, l_mtu)
+        for i in range(n):
+            da = 0.0
+            dl = 0.0
+            for r in range(s):
+                da += AI4[s, r] * ki_a[r, i]
+                dl += AI4[s, r] * ki_l[r, i]
+            known_a = a[i] + h * da
+            known_l = l_ce[i] + h * dl
+            tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
+            a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
+            a_i = min(max(a_i, 0.0), 1.0)
+            if s == 1:
+                v_guess = ki_l[0, i] + dv_ce[i] * C4[1] * h
+            else:
+                v_guess = ki_l[s - 1, i] + (ki_l[s - 1, i] - ki_l[s - 2, i]) * (
+                    (C4[s] - C4[s - 1]) / (C4[s - 1] - C4[s - 2]))
+            l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
+            k[K_NEWTON] += it
+            ki_a[s, i] = (a_i - known_a) / hg
+            ki_l[s, i] = (l_i - known_l) / hg
+            a_s[i] = a_i
+            l_s[i] = l_i
+        k[K_EVALS] += 1
+        if not _accelerations(body, act_id, p, l_mtu, l_s, ke_v[s]):
+            return False
+        for j in range(nv):
+            ke_q[s, j] = vs[j]
+    for j in range(nv):
+        dq = 0.0
+        dv = 0.0
+        for r in range(6):
+            dq += B4[r] * ke_q[r, j]
+            dv += B4[r] * ke_v[r, j]
+        q_end[j] = q[j] + h * dq
+        v_end[j] = v[j] + h * dv
+        if not (abs(q_end[j]) <= QMAX and abs(v_end[j]) <= QMAX):
+            return False
+    return True
+
+
+@kernel(inline="always")
+def _end_rates(body, ten_id, act_id, p, form, q, v, a, l_ce, l_mtu, acc, v_ce):
+    """The body's accelerations and each fibre's rate (the explicit force-velocity relation,
+    docs/model.md §1) at a state. Returns False where one is not finite or absurd."""
+    _positions(body, ten_id, q, v, l_mtu)
+    for i in range(ten_id.shape[0]):
+        v_ce[i] = v_ce_explicit(p, i, form, a[i], l_mtu[i], l_ce[i])
+        if not abs(v_ce[i]) <= QMAX:
+            return False
+    return _accelerations(body, act_id, p, l_mtu, l_ce, acc)

@@ -41,7 +41,7 @@ from myotendon.trajectory import Trajectory
 __all__ = ["COUPLED_METHODS", "Excitation", "coupled_reference", "piecewise_excitation",
            "simulate_coupled"]
 
-COUPLED_METHODS = ("ars443",)
+COUPLED_METHODS = ad.SCHEMES
 """Names of the error-controlled coupled methods (``simulate(method=...)``)."""
 
 DEFAULT_RTOL = 1e-6
@@ -195,6 +195,7 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     if not (h_fixed >= 0.0 and h_max > 0.0):
         raise bad("h_fixed/h_max", "h_fixed >= 0 and h_max > 0", (h_fixed, h_max))
     _check_scope(model)
+    scheme = COUPLED_METHODS.index(method)
     n, m = model.n_muscles, model.mj_model
     exc = piecewise_excitation(excitation, n, duration, dt)
     form_name = formulation
@@ -229,7 +230,7 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     # stage of every evaluation, and the method never reads mjData.timer (_capi.timer_off)
     with timer_off():
         while True:
-            ad.integrate_chunk(body, ten_id, act_id, p, form, exc.rows, exc.breaks, te,
+            ad.integrate_chunk(body, ten_id, act_id, p, form, scheme, exc.rows, exc.breaks, te,
                                record_steps, duration, rtol, atol_arr, float(h_fixed),
                                float(h_max), state, t_h, rec.t, rec.q, rec.v, rec.a, rec.l,
                                rec.vce, rec.lmtu, rec.u, k, work)
