@@ -42,6 +42,19 @@ as in the fixed-step loop); steps end exactly at each change and at each output 
 error control never straddles a discontinuity, and the activation's time constant is the one
 of the step's start (a held excitation is never crossed).
 
+Method ``"ark436"``
+-------------------
+Kennedy & Carpenter (2003)'s ARK4(3)6L[2]SA (Appl. Numer. Math. 44:139; coefficients as in
+SUNDIALS' ARKODE tables), partitioned the same way: the body explicit, the muscles implicit
+(ESDIRK, diagonal 1/4, L-stable and stiffly accurate), fourth order with an embedded third-order
+solution, six stages. Its first stage is explicit in both parts, so it needs the fibre rate at
+the step's start: the explicit force-velocity relation (:func:`myotendon.mtu.v_ce_explicit`) at
+the end state of the last step, one more evaluation per step (six in all). That relation is
+singular at ``a = 0`` with a short fibre, so a step that starts with any muscle below
+:data:`A_MIN_ARK` is an ARS(4,4,3) step instead (error exponent 1/3 there, 1/4 otherwise);
+both are one-step methods, so they mix freely. Implicit stages are the same backward-Euler
+balance solves with step ``h/4``.
+
 Scope: MuJoCo tendon paths, hinge and slide joints (``nq = nv``), open-loop excitation, no
 applied-force or termination kinds; MuJoCo's joint limits and equality constraints act through
 its constraint solver, but its contacts are for the fixed-step loop (contacts switch the
@@ -351,7 +364,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
             # free now
             k[K_EVALS] += 1
             if not _end_rates(body, ten_id, act_id, p, form, q_end, v_end, a_s, l_s, l_mtu,
-                              ke_v[1], ki_l[1]):
+                              ki_l[5], ke_v[1], ki_l[1]):
                 k[K_FAILED] += 1
                 h = 0.25 * h_try
                 if not h >= H_MIN or h_fixed > 0.0:
@@ -587,12 +600,18 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
 
 
 @kernel(inline="always")
-def _end_rates(body, ten_id, act_id, p, form, q, v, a, l_ce, l_mtu, acc, v_ce):
+def _end_rates(body, ten_id, act_id, p, form, q, v, a, l_ce, l_mtu, v_last, acc, v_ce):
     """The body's accelerations and each fibre's rate (the explicit force-velocity relation,
-    docs/model.md §1) at a state. Returns False where one is not finite or absurd."""
+    docs/model.md §1) at a state. A fibre whose activation is below :data:`A_MIN_ARK` keeps
+    ``v_last`` (the last stage's balance rate) instead: the relation is singular at ``a = 0``,
+    and the next step is then an ARS(4,4,3) step, which takes the rate as Newton's first guess
+    only. Returns False where a rate is not finite or absurd."""
     _positions(body, ten_id, q, v, l_mtu)
     for i in range(ten_id.shape[0]):
-        v_ce[i] = v_ce_explicit(p, i, form, a[i], l_mtu[i], l_ce[i])
+        if a[i] >= A_MIN_ARK:
+            v_ce[i] = v_ce_explicit(p, i, form, a[i], l_mtu[i], l_ce[i])
+        else:
+            v_ce[i] = v_last[i]
         if not abs(v_ce[i]) <= QMAX:
             return False
     return _accelerations(body, act_id, p, l_mtu, l_ce, acc)

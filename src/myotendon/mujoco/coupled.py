@@ -1,7 +1,8 @@
 r"""Error-controlled coupled runs and their tight reference (docs/model.md §9).
 
-:func:`simulate_coupled` runs :mod:`myotendon.mujoco.adaptive`'s third-order method
-(``MusculoskeletalModel.simulate(..., method="ars443", rtol=..., atol=...)`` calls it);
+:func:`simulate_coupled` runs :mod:`myotendon.mujoco.adaptive`'s third-order (``"ars443"``) or
+fourth-order (``"ark436"``) method (``MusculoskeletalModel.simulate(..., method="ars443",
+rtol=..., atol=...)`` calls it);
 :func:`coupled_reference` solves the same continuous system with SciPy (``DOP853`` or
 ``Radau`` at ``rtol`` 1e-13), for tests and benchmarks.
 
@@ -156,7 +157,9 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
                      h_fixed: float = 0.0, h_max: float = np.inf, formulation: str = "gh2010",
                      qpos0: ArrayLike | None = None, qvel0: ArrayLike | None = None,
                      key: str | None = None, a0: ArrayLike | None = None) -> SimulationResult:
-    """Body and muscles integrated together by an error-controlled third-order method.
+    """Body and muscles integrated together by an error-controlled method: ``"ars443"`` (third
+    order) or ``"ark436"`` (fourth order; ARS(4,4,3) steps while a muscle's activation is
+    below 0.01), docs/model.md §9.
 
     Parameters as :meth:`MusculoskeletalModel.simulate`'s, and:
 
