@@ -4,7 +4,7 @@ error-controlled coupled method: the run must end without a failed step.
 Excitations: for each of the seven muscles, a value held 0.1 s, uniform on [0, 1] with 40 % of
 them exactly 0 (and every muscle at 0 for the first 0.1 s, so the muscles start at a = 0).
 
-    python benchmarks/arm_zero.py [--rtol 1e-6] [--seed 0] [--method ars443|ark436]
+    python benchmarks/arm_zero.py [--rtol 1e-6] [--seed 0] [--method ars443|ark436|ark548]
 
 prints the counters (accepted, rejected, failed steps, forward-dynamics evaluations), the
 smallest activation reached and the wall and CPU time.
@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rtol", type=float, default=1e-6)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--duration", type=float, default=60.0)
-    parser.add_argument("--method", choices=("ars443", "ark436"), default="ars443")
+    parser.add_argument("--method", choices=("ars443", "ark436", "ark548"), default="ars443")
     args = parser.parse_args(argv)
     arm = mm.load_builtin("planar_arm")
     rng = np.random.default_rng(args.seed)

@@ -10,8 +10,8 @@ Runge-Kutta-Merson at accuracy 1e-11), the copies being identical. Both engines 
 sample time (OpenSim's Manager.integrate to each sample; ours t_eval), so both have a step of at
 most 10 ms and both meet the square wave's switches exactly.
 
-Methods: ours ``ars443`` and ``ark436`` (the error-controlled third- and fourth-order methods,
-rtol 1e-2 ... 1e-10, atol = rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
+Methods: ours ``ars443``, ``ark436`` and ``ark548`` (the error-controlled third-, fourth- and
+fifth-order methods, rtol 1e-2 ... 1e-10, atol = rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
 muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
 and RungeKutta3 at accuracy 1e-2 ... 1e-9. Time: the whole call per simulated second (ours:
 simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the calling thread
@@ -22,7 +22,7 @@ simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the
 An integrator's sweep stops once its error is below a tenth of the smallest level.
 
 Cost ratio at an error level: the cheapest OpenSim integrator's time over ours (a table for
-``ars443``, one for ``ark436`` and one for the cheaper of the two at each level), each read off
+each of our methods and one for the cheapest of them at each level), each read off
 its front by log-log interpolation between measured points (a level outside a front's measured
 range is reported as not reached).
 
@@ -69,7 +69,7 @@ SAMPLE = 0.01
 DURATION = 1.0
 OPENSIM_METHODS = ("rkmerson", "rkfeldberg", "rk3")
 OPENSIM_ACCURACY = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
-OURS_METHODS = ("ars443", "ark436")
+OURS_METHODS = ("ars443", "ark436", "ark548")
 OURS_RTOL = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 FIXED_DT = (1e-3, 2e-4, 1e-4, 2e-5, 1e-5)
 
@@ -210,6 +210,7 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool,
                              sharey=True, squeeze=False)
     styles = {"ars443": ("C0", "o-", "ours: ars443 (adaptive, 3rd order)"),
               "ark436": ("C9", "*-", "ours: ark436 (adaptive, 4th order)"),
+              "ark548": ("C5", "P-", "ours: ark548 (adaptive, 5th order)"),
               "implicit": ("C0", "s:", "ours: fixed-step implicit"),
               "rkmerson": ("C3", "^-", "OpenSim RK-Merson"),
               "rkfeldberg": ("C1", "v-", "OpenSim RK-Feldberg"),
@@ -229,7 +230,7 @@ def figure(results: dict, path: Path, sizes: tuple[int, ...], end_only: bool,
                 color, fmt, label = styles[name]
                 x, y = zip(*pts)
                 ax.loglog(x, y, fmt, color=color, label=label, ms=4,
-                          alpha=1.0 if name in ("ars443", "ark436", "rkmerson") else 0.6)
+                          alpha=1.0 if name in (*OURS_METHODS, "rkmerson") else 0.6)
             for lv in LEVELS:
                 ax.axhline(lv, color="0.85", lw=0.6, zorder=0)
             ax.set_title(f"{scene} excitation, n = {n}")
@@ -324,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     ratios: dict = {}
     key = f"{args.clock}_per_sim_s"
     for ours_name in (*OURS_METHODS, "best"):
-        label = ("the cheaper of ours at each level" if ours_name == "best" else ours_name)
+        label = ("the cheapest of ours at each level" if ours_name == "best" else ours_name)
         print(f"\ncost ratio = {args.clock} time of OpenSim's cheapest integrator / ours "
               f"({label}) at each error level (target >= 10); '-' = a front does not reach "
               "the level")

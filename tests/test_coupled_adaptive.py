@@ -45,7 +45,7 @@ def test_third_order_on_a_smooth_scene(mass):
     assert np.all(orders > 2.8), orders
 
 
-@pytest.mark.parametrize("method", ["ars443", "ark436"])
+@pytest.mark.parametrize("method", ["ars443", "ark436", "ark548"])
 @pytest.mark.parametrize("excitation", [0.3, square], ids=["constant", "square"])
 def test_error_follows_the_tolerance(mass, excitation, method):
     grid = np.arange(0, 51) * 0.01
@@ -81,25 +81,52 @@ def test_fourth_order_on_a_smooth_scene(mass):
     assert np.all(orders > 3.7), orders
 
 
-def test_ark436_tableaus_have_their_orders():
-    # the coefficients as typed: order 4 for each part and for the coupling, the embedded
-    # weights order 3, both explicit-first, the implicit part stiffly accurate
+@pytest.mark.parametrize("name", ["ark436", "ark548"])
+def test_ark_tableaus_have_their_orders(name):
+    # the coefficients as typed: each part and the coupling of order 4 (the conditions checked
+    # here; ARK5(4)8L[2]SA's fifth-order bushy-tree ones too), the embedded weights one order
+    # less, the first stage explicit in both parts, the implicit part stiffly accurate
     from myotendon.mujoco import adaptive as ad
 
-    ae, ai, b, d, c = ad.AE4, ad.AI4, ad.B4, ad.D4, ad.C4
+    ae, ai, b, d, c, gamma = {
+        "ark436": (ad.AE4, ad.AI4, ad.B4, ad.D4, ad.C4, ad.GAMMA4),
+        "ark548": (ad.AE5, ad.AI5, ad.B5, ad.D5, ad.C5, ad.GAMMA5)}[name]
+    ns = b.size
     np.testing.assert_allclose(ai.sum(axis=1), c, atol=1e-15)
-    np.testing.assert_allclose(ai[5], b, atol=0)
-    assert np.all(np.triu(ae) == 0) and ai[0, 0] == 0 and np.all(np.diag(ai)[1:] == 0.25)
+    np.testing.assert_allclose(ae.sum(axis=1), c, atol=1e-15)
+    np.testing.assert_array_equal(ai[ns - 1], b)
+    assert np.all(np.triu(ae) == 0) and ai[0, 0] == 0 and np.all(np.diag(ai)[1:] == gamma)
     for a_ in (ae, ai):
-        for w, order in ((b, 4), (d, 3)):
-            conditions = [w.sum() - 1, w @ c - 1 / 2, w @ c**2 - 1 / 3, w @ a_ @ c - 1 / 6]
-            if order == 4:
-                conditions += [w @ c**3 - 1 / 4, w @ (c * (a_ @ c)) - 1 / 8,
-                               w @ a_ @ c**2 - 1 / 12, w @ a_ @ a_ @ c - 1 / 24]
-            np.testing.assert_allclose(conditions, 0, atol=1e-15)
-    coupling = [b @ ae @ ai @ c - 1 / 24, b @ ai @ ae @ c - 1 / 24, b @ ae @ ae @ c - 1 / 24,
-                b @ (c * (ai @ c)) - 1 / 8]
+        third = [d.sum() - 1, d @ c - 1 / 2, d @ c**2 - 1 / 3, d @ a_ @ c - 1 / 6]
+        fourth = [b @ c**3 - 1 / 4, b @ (c * (a_ @ c)) - 1 / 8, b @ a_ @ c**2 - 1 / 12,
+                  b @ a_ @ a_ @ c - 1 / 24]
+        np.testing.assert_allclose(third, 0, atol=1e-15)
+        np.testing.assert_allclose([b.sum() - 1, b @ c - 1 / 2, b @ c**2 - 1 / 3,
+                                    b @ a_ @ c - 1 / 6, *fourth], 0, atol=1e-15)
+        if name == "ark548":
+            np.testing.assert_allclose([b @ c**4 - 1 / 5, b @ a_ @ c**3 - 1 / 20,
+                                        b @ a_ @ a_ @ a_ @ c - 1 / 120], 0, atol=1e-15)
+    coupling = [b @ ae @ ai @ c - 1 / 24, b @ ai @ ae @ c - 1 / 24, b @ (c * (ai @ c)) - 1 / 8]
     np.testing.assert_allclose(coupling, 0, atol=1e-15)
+
+
+def test_fifth_order_pair_on_a_smooth_scene(mass):
+    # ARK5(4)8L[2]SA on the smooth scene: the error falls by more than 2^4 per halving and is
+    # far below the fourth-order pair's at the same steps
+    T = 0.1
+    ref = coupled_reference(mass, T, 0.8, a0=0.3, t_eval=[T])
+    errs = {}
+    for method in ("ark436", "ark548"):
+        errs[method] = []
+        for n_steps in (10, 20, 40, 80):
+            res = simulate_coupled(mass, T, 0.8, a0=0.3, h_fixed=T / n_steps, t_eval=[T],
+                                   method=method)
+            errs[method].append(abs(res.qpos[-1, 0] - ref.qpos[-1, 0]))
+        if method == "ark548":
+            assert res.counters["evaluations"] == 8 * n_steps
+    e5 = np.array(errs["ark548"])
+    assert np.all(np.log2(e5[:-1] / e5[1:]) > 4.1), e5
+    assert np.all(e5 < 0.1 * np.array(errs["ark436"]))
 
 
 def test_steps_end_on_excitation_changes(mass):
@@ -119,7 +146,7 @@ def test_piecewise_excitation_breaks_only_where_it_changes():
     assert e.rows[:, 0].tolist() == [0.2, 0.0, 1.0]  # clamped to [0, 1]
 
 
-@pytest.mark.parametrize("method", ["ars443", "ark436"])
+@pytest.mark.parametrize("method", ["ars443", "ark436", "ark548"])
 def test_through_zero_activation_the_arm_never_fails(arm, method):
     # random excitations held 0.1 s, 40 % of them exactly zero; muscles start at a = 0 where the
     # first row is zero: the fibre is at the singular point of the explicit relation, which the

@@ -55,6 +55,11 @@ singular at ``a = 0`` with a short fibre, so a step that starts with any muscle 
 both are one-step methods, so they mix freely. Implicit stages are the same backward-Euler
 balance solves with step ``h/4``.
 
+Method ``"ark548"``
+-------------------
+The same with Kennedy & Carpenter (2003)'s ARK5(4)8L[2]SA: fifth order, embedded fourth order,
+eight stages (eight evaluations per step with the end state's), diagonal 41/200.
+
 Scope: MuJoCo tendon paths, hinge and slide joints (``nq = nv``), open-loop excitation, no
 applied-force or termination kinds; MuJoCo's joint limits and equality constraints act through
 its constraint solver, but its contacts are for the fixed-step loop (contacts switch the
@@ -157,7 +162,48 @@ state (docs/model.md §9)."""
 ERR_E3 = np.concatenate([AE[4] - B_HAT_E, [0.0]])
 ERR_I3 = np.concatenate([AI[4] - B_HAT_I, [0.0]])
 ERR_4 = B4 - D4
-SCHEMES = ("ars443", "ark436")
+# --- the tableaus of "ark548" (Kennedy & Carpenter 2003, ARK5(4)8L[2]SA) -----------------------
+
+AE5 = np.zeros((8, 8))
+AI5 = np.zeros((8, 8))
+AE5[1, 0] = 41 / 100
+AE5[2, :2] = [367902744464 / 2072280473677, 677623207551 / 8224143866563]
+AE5[3, [0, 2]] = [1268023523408 / 10340822734521, 1029933939417 / 13636558850479]
+AE5[4, [0, 2, 3]] = [14463281900351 / 6315353703477, 66114435211212 / 5879490589093,
+                     -54053170152839 / 4284798021562]
+AE5[5, [0, 2, 3, 4]] = [14090043504691 / 34967701212078, 15191511035443 / 11219624916014,
+                        -18461159152457 / 12425892160975, -281667163811 / 9011619295870]
+AE5[6, [0, 2, 3, 4, 5]] = [19230459214898 / 13134317526959, 21275331358303 / 2942455364971,
+                           -38145345988419 / 4862620318723, -1 / 8, -1 / 8]
+AE5[7, [0, 2, 3, 4, 5, 6]] = [-19977161125411 / 11928030595625, -40795976796054 / 6384907823539,
+                              177454434618887 / 12078138498510, 782672205425 / 8267701900261,
+                              -69563011059811 / 9646580694205, 7356628210526 / 4942186776405]
+GAMMA5 = 41 / 200
+AI5[1, :2] = [g, GAMMA5]
+AI5[2, :3] = [41 / 400, -567603406766 / 11931857230679, GAMMA5]
+AI5[3, [0, 2, 3]] = [683785636431 / 9252920307686, -110385047103 / 1367015193373, GAMMA5]
+AI5[4, [0, 2, 3, 4]] = [3016520224154 / 10081342136671, 30586259806659 / 12414158314087,
+                        -22760509404356 / 11113319521817, GAMMA5]
+AI5[5, [0, 2, 3, 4, 5]] = [218866479029 / 1489978393911, 638256894668 / 5436446318841,
+                           -1179710474555 / 5321154724896, -60928119172 / 8023461067671, GAMMA5]
+AI5[6, [0, 2, 3, 4, 5, 6]] = [1020004230633 / 5715676835656, 25762820946817 / 25263940353407,
+                              -2161375909145 / 9755907335909, -211217309593 / 5846859502534,
+                              -4269925059573 / 7827059040749, GAMMA5]
+AI5[7, [0, 3, 4, 5, 6, 7]] = [-872700587467 / 9133579230613, 22348218063261 / 9555858737531,
+                              -1143369518992 / 8141816002931, -39379526789629 / 19018526304540,
+                              32727382324388 / 42900044865799, GAMMA5]
+B5 = AI5[7].copy()
+D5 = np.zeros(8)
+D5[[0, 3, 4, 5, 6, 7]] = [-975461918565 / 9796059967033, 78070527104295 / 32432590147079,
+                          -548382580838 / 3424219808633, -33438840321285 / 15594753105479,
+                          3629800801594 / 4656183773603, 4035322873751 / 18575991585200]
+C5 = np.array([0.0, 41 / 100, 2935347310677 / 11292855782101, 1426016391358 / 7196633302097,
+               92 / 100, 24 / 100, 3 / 5, 1.0])
+"""ARK5(4)8L[2]SA: explicit (``AE5``) and implicit (``AI5``, diagonal 41/200, stiffly
+accurate) tableaus, weights ``B5`` (fifth order), embedded weights ``D5`` (fourth order),
+abscissae ``C5``."""
+ERR_5 = B5 - D5
+SCHEMES = ("ars443", "ark436", "ark548")
 """The methods of :func:`integrate_chunk` (its ``scheme`` argument is the index)."""
 
 K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON = range(9)
@@ -166,7 +212,7 @@ rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics 
 current excitation segment, next output time, Newton iterations of the fibre stages (balance
 evaluations)."""
 N_K = 9
-N_WORK = 37
+N_WORK = 45
 """Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
@@ -264,7 +310,8 @@ def start_state(body, ten_id, act_id, p, form, q, v, a, l_ce, acc, l_mtu):
 def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_out, record_steps,
                     t_end, rtol, atol, h_fixed, h_max, state, t_h, rec_t, rec_q, rec_v, rec_a,
                     rec_l, rec_vce, rec_lmtu, rec_u, k, work):
-    """Integrate from ``t_h[0]`` toward ``t_end`` until the end or a full record.
+    """Integrate from ``t_h[0]`` toward ``t_end`` until the end or a full record, by the method
+    ``SCHEMES[scheme]``.
 
     ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), ``a``,
     ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` = ``[t, h]`` (time and proposed step).
@@ -284,24 +331,29 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     v_ce = state[5, :n]
     # stage arrays: rates of the explicit part (velocity, acceleration) and of the implicit
     # part (activation, fibre) at each of the five stages
-    ke_q = work[0:6, :nv]
-    ke_v = work[6:12, :nv]
-    ki_a = work[12:18, :n]
-    ki_l = work[18:24, :n]
-    qs = work[24, :nv]
-    vs = work[25, :nv]
-    a_s = work[26, :n]
-    l_s = work[27, :n]
-    l_mtu = work[28, :n]
-    u = work[29, :n]
+    ke_q = work[0:8, :nv]
+    ke_v = work[8:16, :nv]
+    ki_a = work[16:24, :n]
+    ki_l = work[24:32, :n]
+    qs = work[32, :nv]
+    vs = work[33, :nv]
+    a_s = work[34, :n]
+    l_s = work[35, :n]
+    l_mtu = work[36, :n]
+    u = work[37, :n]
     # the largest magnitude of each component so far (the error's relative scale)
-    y_max = work[30:34]
+    y_max = work[38:42]
     # each fibre rate's slope at the step's start [m/s^2], from the last step's last two
     # stages (Newton's first guess at the first stage)
-    dv_ce = work[34, :n]
+    dv_ce = work[42, :n]
     # "ark436": the step's end state of the body (its last stage is not the end state)
-    q_end = work[35, :nv]
-    v_end = work[36, :nv]
+    q_end = work[43, :nv]
+    v_end = work[44, :nv]
+    # the additive pair of "ark436" / "ark548"
+    if scheme == 2:
+        ae, ai, bw, cc, ew, gam, ns, expo_hi = AE5, AI5, B5, C5, ERR_5, GAMMA5, 8, 0.2
+    else:
+        ae, ai, bw, cc, ew, gam, ns, expo_hi = AE4, AI4, B4, C4, ERR_4, GAMMA4, 6, 0.25
 
     t = t_h[0]
     h = t_h[1]
@@ -326,7 +378,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         clipped = t + h_try >= stop - 1e-12 * max(1.0, abs(stop))
         if clipped:
             h_try = stop - t
-        four = scheme == 1
+        four = scheme >= 1
         if four:
             for i in range(n):
                 if a[i] < A_MIN_ARK:
@@ -334,7 +386,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         if four:
             ok = _ark_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
                            dv_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, q_end,
-                           v_end, k)
+                           v_end, k, ae, ai, bw, cc, gam, ns)
         else:
             ok = _ars_step(body, ten_id, act_id, p, form, u, h_try, q, v, acc, a, l_ce, v_ce,
                            dv_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k)
@@ -345,11 +397,11 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
                 k[K_STATUS] = DIVERGED
                 break
             continue
-        expo = 0.25 if four else 1.0 / 3.0
+        expo = expo_hi if four else 1.0 / 3.0
         if h_fixed > 0.0:
             err = 0.0
         elif four:
-            err = _scaled_error(h_try, 6, ERR_4, ERR_4, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l,
+            err = _scaled_error(h_try, ns, ew, ew, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l,
                                 q_end, v_end, a_s, l_s, y_max, rtol, atol)
         else:
             err = _error_norm(h_try, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s,
@@ -364,7 +416,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
             # free now
             k[K_EVALS] += 1
             if not _end_rates(body, ten_id, act_id, p, form, q_end, v_end, a_s, l_s, l_mtu,
-                              ki_l[5], ke_v[1], ki_l[1]):
+                              ki_l[ns - 1], ke_v[1], ki_l[1]):
                 k[K_FAILED] += 1
                 h = 0.25 * h_try
                 if not h >= H_MIN or h_fixed > 0.0:
@@ -376,7 +428,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
                 v[j] = v_end[j]
                 acc[j] = ke_v[1, j]
             for i in range(n):
-                dv_ce[i] = (ki_l[1, i] - ki_l[4, i]) / ((1.0 - C4[4]) * h_try)
+                dv_ce[i] = (ki_l[1, i] - ki_l[ns - 2, i]) / ((1.0 - cc[ns - 2]) * h_try)
                 v_ce[i] = ki_l[1, i]
         else:
             # the last stage is the new state (both tableaus are stiffly accurate)
@@ -529,11 +581,14 @@ def _scaled_error(h, n_stages, w_e, w_i, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, 
     return (total / (2 * nv + 2 * n)) ** 0.5
 
 
-@kernel(inline="always")
+@kernel(_nrt=False)
 def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_ce, ke_q, ke_v,
-              ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, q_end, v_end, k):
-    """One ARK4(3)6L[2]SA step of size ``h`` from ``(q, v, a, l_ce)`` with ``acc`` and ``v_ce``
-    its rates (the first stage is explicit in both parts). The muscles' end state (the last
+              ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, q_end, v_end, k, ae, ai, bw, cc, gamma, ns):
+    """One step of size ``h`` of the additive pair ``ae, ai`` (weights ``bw``, abscissae ``cc``,
+    diagonal ``gamma``, ``ns`` stages: ARK4(3)6L[2]SA or ARK5(4)8L[2]SA) from ``(q, v, a,
+    l_ce)`` with ``acc`` and ``v_ce`` its rates (the first stage is explicit in both parts).
+    Called, not inlined (Numba does not inline a call with this many arguments); compiled
+    without reference counting like its caller, whose arrays it works in. The muscles' end state (the last
     stage: the implicit part is stiffly accurate) is left in ``a_s, l_s``, the body's in
     ``q_end, v_end``, every stage's rates in ``ke_*``, ``ki_*``. Returns False on a non-finite
     or absurd stage."""
@@ -546,14 +601,14 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
         tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
         ki_a[0, i] = (u[i] - a[i]) / tau
         ki_l[0, i] = v_ce[i]
-    hg = GAMMA4 * h
-    for s in range(1, 6):
+    hg = gamma * h
+    for s in range(1, ns):
         for j in range(nv):
             dq = 0.0
             dv = 0.0
             for r in range(s):
-                dq += AE4[s, r] * ke_q[r, j]
-                dv += AE4[s, r] * ke_v[r, j]
+                dq += ae[s, r] * ke_q[r, j]
+                dv += ae[s, r] * ke_v[r, j]
             qs[j] = q[j] + h * dq
             vs[j] = v[j] + h * dv
             if not (abs(qs[j]) <= QMAX and abs(vs[j]) <= QMAX):
@@ -563,18 +618,18 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
             da = 0.0
             dl = 0.0
             for r in range(s):
-                da += AI4[s, r] * ki_a[r, i]
-                dl += AI4[s, r] * ki_l[r, i]
+                da += ai[s, r] * ki_a[r, i]
+                dl += ai[s, r] * ki_l[r, i]
             known_a = a[i] + h * da
             known_l = l_ce[i] + h * dl
             tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
             a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
             a_i = min(max(a_i, 0.0), 1.0)
             if s == 1:
-                v_guess = ki_l[0, i] + dv_ce[i] * C4[1] * h
+                v_guess = ki_l[0, i] + dv_ce[i] * cc[1] * h
             else:
                 v_guess = ki_l[s - 1, i] + (ki_l[s - 1, i] - ki_l[s - 2, i]) * (
-                    (C4[s] - C4[s - 1]) / (C4[s - 1] - C4[s - 2]))
+                    (cc[s] - cc[s - 1]) / (cc[s - 1] - cc[s - 2]))
             l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
             k[K_NEWTON] += it
             ki_a[s, i] = (a_i - known_a) / hg
@@ -589,9 +644,9 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
     for j in range(nv):
         dq = 0.0
         dv = 0.0
-        for r in range(6):
-            dq += B4[r] * ke_q[r, j]
-            dv += B4[r] * ke_v[r, j]
+        for r in range(ns):
+            dq += bw[r] * ke_q[r, j]
+            dv += bw[r] * ke_v[r, j]
         q_end[j] = q[j] + h * dq
         v_end[j] = v[j] + h * dv
         if not (abs(q_end[j]) <= QMAX and abs(v_end[j]) <= QMAX):
