@@ -1,7 +1,7 @@
 r"""Error-controlled coupled runs and their tight reference (docs/model.md §9).
 
-:func:`simulate_coupled` runs :mod:`myotendon.mujoco.adaptive`'s third-order (``"ars443"``) or
-fourth-order (``"ark436"``) method (``MusculoskeletalModel.simulate(..., method="ars443",
+:func:`simulate_coupled` runs :mod:`myotendon.mujoco.adaptive`'s third-order (``"ars443"``),
+fourth-order (``"ark436"``) or fifth-order (``"ark548"``) method (``MusculoskeletalModel.simulate(..., method="ars443",
 rtol=..., atol=...)`` calls it);
 :func:`coupled_reference` solves the same continuous system with SciPy (``DOP853`` or
 ``Radau`` at ``rtol`` 1e-13), for tests and benchmarks.
@@ -158,8 +158,8 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
                      qpos0: ArrayLike | None = None, qvel0: ArrayLike | None = None,
                      key: str | None = None, a0: ArrayLike | None = None) -> SimulationResult:
     """Body and muscles integrated together by an error-controlled method: ``"ars443"`` (third
-    order) or ``"ark436"`` (fourth order; ARS(4,4,3) steps while a muscle's activation is
-    below 0.01), docs/model.md §9.
+    order), ``"ark436"`` or ``"ark548"`` (fourth and fifth order; ARS(4,4,3) steps while a
+    muscle's activation is below 0.01), docs/model.md §9.
 
     Parameters as :meth:`MusculoskeletalModel.simulate`'s, and:
 

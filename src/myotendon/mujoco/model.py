@@ -444,9 +444,9 @@ class MusculoskeletalModel:
             Time step [s]; default the model's ``timestep``. MuJoCo and the muscles share it.
         method : str
             Muscle integrator of the fixed-step loop (docs/model.md §4): ``"implicit"``
-            (default), ``"bdf2"``, ``"euler"`` or ``"rk4"``; or ``"ars443"`` / ``"ark436"``, body
-            and muscles integrated together by an error-controlled third- / fourth-order
-            method (docs/model.md §9,
+            (default), ``"bdf2"``, ``"euler"`` or ``"rk4"``; or ``"ars443"`` / ``"ark436"`` /
+            ``"ark548"``, body and muscles integrated together by an error-controlled third- /
+            fourth- / fifth-order method (docs/model.md §9,
             :func:`myotendon.mujoco.coupled.simulate_coupled`; models without contact, open-loop
             excitation; ``dt`` is then the excitation's grid).
         formulation : str
@@ -489,7 +489,7 @@ class MusculoskeletalModel:
         rtol, atol, t_eval
             Tolerances (default 1e-6 and 1e-8; ``atol`` one number or four: joint positions,
             velocities, activations, fibre lengths) and the times to record (default every
-            step) of ``method="ars443"`` and ``"ark436"``.
+            step) of the error-controlled methods.
 
         Returns
         -------
