@@ -3,8 +3,10 @@ lever paths), the status of a run, exact resume and the step-by-step interface (
 
 from __future__ import annotations
 
+import math
 import warnings
 
+import numba
 import numpy as np
 import pytest
 
@@ -15,11 +17,12 @@ from myotendon.errors import ParameterError, SimulationError, SimulationFailedWa
 from myotendon.mujoco.stages import (
     DIVERGED,
     TERMINATED,
-    LeverPaths,
     NoForces,
     QposBounds,
     SoftLimits,
+    apply_tension,
     force_list,
+    lever_paths,
     soft_limit,
 )
 
@@ -212,13 +215,13 @@ def test_lever_paths_lengths_speeds_and_torque_against_finite_differences(arm):
     m = arm.mj_model
     j = m.joint("elbow").id
     n = arm.n_muscles
-    paths = LeverPaths(
+    paths = lever_paths(
         l_rest=arm.muscles.l_opt + arm.muscles.l_slack, muscle=np.array([0, 1]),
         qpos_adr=np.array([m.jnt_qposadr[j]] * 2), dof_adr=np.array([m.jnt_dofadr[j]] * 2),
         angle_offset=np.array([np.pi, np.pi]), angle_sign=np.array([-1.0, -1.0]),
         r0=np.array([0.05, 0.04]), rho=np.array([0.7, 0.5]),
         phi_max=np.array([2.4, 0.0]), phi_ref=np.array([2.9, 2.5]),
-        has_max=np.array([True, False]), sign=np.array([1.0, -1.0]), f_scratch=np.zeros(n))
+        has_max=np.array([True, False]), sign=np.array([1.0, -1.0]))
     sim = arm.simulator()
     sim.paths = paths
     sim.reset(0.0, qpos0=[0.2, 1.0], qvel0=[0.0, 0.7])
@@ -242,6 +245,50 @@ def test_lever_paths_lengths_speeds_and_torque_against_finite_differences(arm):
     phi = np.pi - 1.0
     lever = np.array([0.05 * np.cos(phi - 2.4), 0.04])
     np.testing.assert_allclose(dl_dq[:2], -np.array([0.7, -0.5]) * lever, rtol=1e-7)
+
+
+@numba.njit
+def _lever_torque_now(paths, engine, p, l_new, l_ce):
+    for j in range(engine.qfrc_applied.shape[0]):
+        engine.qfrc_applied[j] = 0.0
+    return apply_tension(paths, engine, p, l_new, l_ce)
+
+
+def test_the_forces_stage_reuses_a_lever_only_at_the_coordinate_it_was_computed_at(arm):
+    m = arm.mj_model
+    j = m.joint("elbow").id
+    n = arm.n_muscles
+    paths = lever_paths(
+        l_rest=arm.muscles.l_opt + arm.muscles.l_slack, muscle=[0, 1],
+        qpos_adr=[m.jnt_qposadr[j]] * 2, dof_adr=[m.jnt_dofadr[j]] * 2,
+        angle_offset=[np.pi, np.pi], angle_sign=[-1.0, -1.0], r0=[0.05, 0.04], rho=[0.7, 0.5],
+        phi_max=[2.4, 0.0], phi_ref=[2.9, 2.5], has_max=[True, False], sign=[1.0, -1.0])
+    assert paths.sin_ref[0] == math.sin(2.9 - 2.4) and np.isnan(paths.lever_at[:, 0]).all()
+    sim = arm.simulator()
+    sim.paths = paths
+    sim.reset(0.0, qpos0=[0.2, 1.0], qvel0=[0.0, 0.0])
+    from myotendon.mujoco.simulator import _sense_now
+
+    p = arm.muscles.packed
+    l_ce = arm.muscles.l_opt.copy()
+    l_new = l_ce + arm.muscles.l_slack * 1.02            # every tendon stretched: a tension
+    dof = m.jnt_dofadr[j]
+
+    def torque(q, sense):
+        sim.d.qpos[1] = q
+        if sense:
+            _sense_now(paths, sim.engine, 0.0, np.empty(n), np.empty(n))
+        assert _lever_torque_now(paths, sim.engine, p, l_new, l_ce) == -1
+        return sim.d.qfrc_applied[dof]
+
+    fresh = torque(1.3, sense=True)
+    assert paths.lever_at[0, 0] == 1.3
+    stale = torque(0.6, sense=False)                   # the cache is of q = 1.3: not used
+    assert paths.lever_at[0, 0] == 1.3
+    assert stale == torque(0.6, sense=True) and stale != fresh
+    f = paths.f_scratch[:2]
+    levers = np.array([0.05 * np.cos(np.pi - 0.6 - 2.4), 0.04])
+    assert stale == pytest.approx(np.sum(np.array([1.0, -1.0]) * f * levers), rel=1e-12)
 
 
 def test_the_last_step_is_recorded_whatever_every_is():

@@ -46,12 +46,13 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel, seam
+from myotendon.errors import ParameterError
 from myotendon.mtu import tension
 from myotendon.params import P_F_MAX
-from myotendon.paths.lever import lever_kernel
+from myotendon.paths.lever import lever_kernel_at, lever_sin_ref
 
 __all__ = [
     "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
@@ -59,7 +60,8 @@ __all__ = [
     "MuscleModel", "MuscleState", "NoForces", "NoTermination", "N_COUNTERS", "PATHS_APPLY", "PATHS_RECORD",
     "PATHS_SENSE", "PATHS_SPEED", "QposBounds", "RUNNING", "Recorder", "Schedule", "SoftLimits", "STATUS_NAMES",
     "TERMINATED", "TendonPaths", "TERMINATIONS", "WARNED", "apply_forces", "apply_tension",
-    "check_termination", "control", "force_list", "path_speeds", "record_paths", "sense_paths",
+    "check_termination", "control", "force_list", "lever_paths", "path_speeds", "record_paths",
+    "sense_paths",
 ]
 
 # --- the counters array and the status codes ----------------------------------------------------
@@ -302,7 +304,10 @@ class LeverPaths(NamedTuple):
     otherwise (hip) ``s rho r0 (phi - phi_ref)`` and ``r0``. ``l_rest[i]`` is muscle ``i``'s
     length with every joint at ``phi_ref`` (``l_opt + l_slack`` in the walker). The tension
     ``F`` applies the torque ``-s F lever`` on ``phi``, i.e. ``-s F lever angle_sign`` on ``q``
-    (``rho`` scales the length change only, not the lever)."""
+    (``rho`` scales the length change only, not the lever). ``f_scratch`` (per muscle),
+    ``sin_ref`` (``sin(phi_ref - phi_max)`` per link) and ``lever_at`` (per link, the joint
+    coordinate and lever of the last paths stage) are derived: build it with
+    :func:`lever_paths`."""
 
     l_rest: NDArray[np.float64]
     muscle: NDArray[np.int64]
@@ -317,15 +322,52 @@ class LeverPaths(NamedTuple):
     has_max: NDArray[np.bool_]
     sign: NDArray[np.float64]
     f_scratch: NDArray[np.float64]
+    sin_ref: NDArray[np.float64]
+    lever_at: NDArray[np.float64]
+
+
+def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_adr: ArrayLike,
+                angle_offset: ArrayLike, angle_sign: ArrayLike, r0: ArrayLike, rho: ArrayLike,
+                phi_max: ArrayLike, phi_ref: ArrayLike, has_max: ArrayLike,
+                sign: ArrayLike) -> LeverPaths:
+    """A :class:`LeverPaths` of the given links (one entry per link, ``l_rest`` one per
+    muscle), with its derived arrays: each link's ``sin(phi_ref - phi_max)`` (``sin_ref``) and
+    the scratch ``lever_at`` (link ``j``'s joint coordinate and lever at the last paths stage,
+    which the forces stage of the same step reuses), ``f_scratch`` the tensions.
+
+    >>> p = lever_paths([0.5], [0], [0], [0], [0.0], [1.0], [0.05], [0.5], [1.2], [1.0], [True],
+    ...                 [-1.0])
+    >>> p.sin_ref.round(6).tolist(), p.lever_at.shape
+    ([-0.198669], (1, 2))
+    """
+    f, i = np.float64, np.int64
+    links = dict(muscle=np.array(muscle, dtype=i), qpos_adr=np.array(qpos_adr, dtype=i),
+                 dof_adr=np.array(dof_adr, dtype=i), angle_offset=np.array(angle_offset, dtype=f),
+                 angle_sign=np.array(angle_sign, dtype=f), r0=np.array(r0, dtype=f),
+                 rho=np.array(rho, dtype=f), phi_max=np.array(phi_max, dtype=f),
+                 phi_ref=np.array(phi_ref, dtype=f), has_max=np.array(has_max, dtype=np.bool_),
+                 sign=np.array(sign, dtype=f))
+    n = links["muscle"].shape[0]
+    for name, value in links.items():
+        if value.shape != (n,):
+            raise ParameterError(f"lever paths: {name} must have one entry per link ({n}), "
+                             f"got shape {value.shape}")
+    l_rest = np.array(l_rest, dtype=f)
+    lever_at = np.zeros((n, 2))
+    lever_at[:, 0] = np.nan  # no coordinate yet: the first forces stage computes its levers
+    return LeverPaths(l_rest=l_rest, **links, f_scratch=np.zeros(l_rest.shape[0]),
+                      sin_ref=lever_sin_ref(links["phi_ref"], links["phi_max"]),
+                      lever_at=lever_at)
 
 
 @kernel(inline="always")
 def lever_link(paths, j, q):
     """Length change [m], lever [m] and ``d(dl)/dphi`` [m/rad] of link ``j`` at joint
-    coordinate ``q`` (:func:`myotendon.paths.lever.lever_kernel` at ``phi = offset + sign q``)."""
+    coordinate ``q`` (:func:`myotendon.paths.lever.lever_kernel_at` at ``phi = offset + sign
+    q``)."""
     phi = paths.angle_offset[j] + paths.angle_sign[j] * q
-    return lever_kernel(phi, paths.r0[j], paths.rho[j], paths.phi_ref[j], paths.phi_max[j],
-                        paths.has_max[j], paths.sign[j])
+    return lever_kernel_at(phi, paths.r0[j], paths.rho[j], paths.phi_ref[j], paths.sin_ref[j],
+                           paths.phi_max[j], paths.has_max[j], paths.sign[j])
 
 
 def _lever_sense(paths, engine, dt, l_now, l_new):
@@ -335,7 +377,10 @@ def _lever_sense(paths, engine, dt, l_now, l_new):
         l_now[i] = paths.l_rest[i]
         l_new[i] = 0.0
     for j in range(paths.muscle.shape[0]):
-        dl, _, dl_dphi = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        q = engine.qpos[paths.qpos_adr[j]]
+        dl, lever, dl_dphi = lever_link(paths, j, q)
+        paths.lever_at[j, 0] = q
+        paths.lever_at[j, 1] = lever
         i = paths.muscle[j]
         l_now[i] += dl
         l_new[i] += dl_dphi * paths.angle_sign[j] * engine.qvel[paths.dof_adr[j]]
@@ -349,7 +394,9 @@ def _lever_apply(paths, engine, p, l_new, l_ce):
     if failed >= 0:
         return failed
     for j in range(paths.muscle.shape[0]):
-        _, lever, _ = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        # the paths stage of this step left each link's lever at this very coordinate
+        q = engine.qpos[paths.qpos_adr[j]]
+        lever = paths.lever_at[j, 1] if paths.lever_at[j, 0] == q else lever_link(paths, j, q)[1]
         engine.qfrc_applied[paths.dof_adr[j]] -= (paths.sign[j] * f[paths.muscle[j]] * lever
                                                   * paths.angle_sign[j])
     return -1

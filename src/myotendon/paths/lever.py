@@ -15,8 +15,9 @@ conserve virtual work by that factor, and it is reproduced as published), and ``
 whether growing ``phi`` lengthens (+1) or shortens (-1) the muscle. A tension ``F`` applies the
 torque ``-s F r`` on ``phi``. At GH2010's reference posture ``l_mtu = l_opt + l_slack + Σ Δl``.
 
-:func:`lever_kernel` is the one place of these equations; the NumPy functions below and the
-compiled coupled loop (:class:`myotendon.mujoco.stages.LeverPaths`) both call it.
+:func:`lever_kernel_at` is the one place of these equations; the NumPy functions below (through
+:func:`lever_kernel`) and the compiled coupled loop (:class:`myotendon.mujoco.stages.LeverPaths`)
+both call it.
 
 >>> round(float(lever_length_change(0.1, r0=0.05, rho=0.5, phi_ref=0.0)), 6)
 0.0025
@@ -32,7 +33,8 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon._jit import kernel
 from myotendon.errors import bad
 
-__all__ = ["lever_kernel", "lever_length_change", "lever_arm", "lever_torque"]
+__all__ = ["lever_arm", "lever_kernel", "lever_kernel_at", "lever_length_change",
+           "lever_sin_ref", "lever_torque"]
 
 
 @kernel(inline="always")
@@ -46,9 +48,23 @@ def lever_kernel(phi: float, r0: float, rho: float, phi_ref: float, phi_max: flo
     >>> abs(dl), round(lever, 6), round(dl_dphi, 6)
     (0.0, 0.049003, -0.024502)
     """
+    sin_ref = np.sin(phi_ref - phi_max) if has_max else 0.0
+    return lever_kernel_at(phi, r0, rho, phi_ref, sin_ref, phi_max, has_max, sign)
+
+
+@kernel(inline="always")
+def lever_kernel_at(phi: float, r0: float, rho: float, phi_ref: float, sin_ref: float,
+                    phi_max: float, has_max: bool, sign: float) -> tuple[float, float, float]:
+    """:func:`lever_kernel` with the link's constant ``sin_ref = sin(phi_ref - phi_max)`` given
+    (a loop over the same links every step computes it once, :func:`lever_sin_ref`).
+
+    >>> lever_kernel_at(1.0, 0.05, 0.5, 1.0, lever_sin_ref(1.0, 1.2), 1.2, True, -1.0) == (
+    ...     lever_kernel(1.0, 0.05, 0.5, 1.0, 1.2, True, -1.0))
+    True
+    """
     s_rho_r0 = sign * rho * r0
     if has_max:
-        dl = s_rho_r0 * (np.sin(phi - phi_max) - np.sin(phi_ref - phi_max))
+        dl = s_rho_r0 * (np.sin(phi - phi_max) - sin_ref)
         lever = r0 * np.cos(phi - phi_max)
         dl_dphi = s_rho_r0 * np.cos(phi - phi_max)
     else:
@@ -56,6 +72,15 @@ def lever_kernel(phi: float, r0: float, rho: float, phi_ref: float, phi_max: flo
         lever = r0
         dl_dphi = s_rho_r0
     return dl, lever, dl_dphi
+
+
+def lever_sin_ref(phi_ref: ArrayLike, phi_max: ArrayLike) -> NDArray[np.float64]:
+    """``sin(phi_ref - phi_max)`` of links, by the C library's ``sin`` (the one compiled code
+    calls), so that :func:`lever_kernel_at` gives :func:`lever_kernel`'s very bits."""
+    ref = np.asarray(phi_ref, dtype=np.float64)
+    top = np.broadcast_to(np.asarray(phi_max, dtype=np.float64), ref.shape)
+    return np.array([math.sin(float(a) - float(b)) for a, b in zip(ref.ravel(), top.ravel())],
+                    dtype=np.float64).reshape(ref.shape)
 
 
 @kernel

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from myotendon.errors import ParameterError
 from myotendon.mujoco.contact import ContactSettings, add_contact_ground, set_contact_solref
-from myotendon.mujoco.stages import LeverPaths, QposBounds, SoftLimits
+from myotendon.mujoco.stages import LeverPaths, QposBounds, SoftLimits, lever_paths
 from myotendon.params import MuscleSet
 from myotendon.presets import geyer_herr_2010
 
@@ -215,15 +215,10 @@ class WalkerModel:
                              0.0 if phi_max is None else phi_max, phi_ref, phi_max is not None,
                              s))
         cols = list(zip(*rows))
-        f = np.float64
-        return LeverPaths(
-            l_rest=self.muscles.l_opt + self.muscles.l_slack,
-            muscle=np.array(cols[0], dtype=np.int64), qpos_adr=np.array(cols[1], dtype=np.int64),
-            dof_adr=np.array(cols[2], dtype=np.int64), angle_offset=np.array(cols[3], dtype=f),
-            angle_sign=np.array(cols[4], dtype=f), r0=np.array(cols[5], dtype=f),
-            rho=np.array(cols[6], dtype=f), phi_max=np.array(cols[7], dtype=f),
-            phi_ref=np.array(cols[8], dtype=f), has_max=np.array(cols[9], dtype=np.bool_),
-            sign=np.array(cols[10], dtype=f), f_scratch=np.zeros(self.n_muscles))
+        return lever_paths(
+            self.muscles.l_opt + self.muscles.l_slack, muscle=cols[0], qpos_adr=cols[1],
+            dof_adr=cols[2], angle_offset=cols[3], angle_sign=cols[4], r0=cols[5], rho=cols[6],
+            phi_max=cols[7], phi_ref=cols[8], has_max=cols[9], sign=cols[10])
 
     # --- limits and falls in MuJoCo's coordinates ------------------------------------------
 
