@@ -11,8 +11,9 @@ sample time (OpenSim's Manager.integrate to each sample; ours t_eval), so both h
 most 10 ms and both meet the square wave's switches exactly.
 
 Methods: ours ``ars443``, ``ark436`` and ``ark548`` (the error-controlled third-, fourth- and
-fifth-order methods, rtol 1e-2 ... 1e-10, atol = rtol / 100) and the fixed-step loop (``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012
-muscles, run in their own process by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
+fifth-order methods, rtol 1e-2 ... 1e-10, atol = rtol / 100) and the fixed-step loop
+(``implicit``, dt 1 ms ... 10 us); OpenSim 4.6 (Millard2012 muscles, run in their own process
+by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
 and RungeKutta3 at accuracy 1e-2 ... 1e-9. Time: the whole call per simulated second (ours:
 simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the calling thread
 (time.thread_time; both engines integrate on that one thread), the fastest of --repeats runs

@@ -275,13 +275,6 @@ def _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu):
     return max(x, L_CE_MIN_NORM * p[P_L_OPT, i]), it
 
 
-@kernel
-def start_rates(body, ten_id, act_id, p, q, v, l_ce, acc, l_mtu):
-    """The body's accelerations at a state (the first stage of the first step)."""
-    _positions(body, ten_id, q, v, l_mtu)
-    return _accelerations(body, act_id, p, l_mtu, l_ce, acc)
-
-
 START_OK, START_NO_EQUILIBRIUM, START_BAD_TENSION = 0, 1, 2
 """Outcomes of :func:`start_state`."""
 

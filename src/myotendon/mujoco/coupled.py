@@ -1,8 +1,8 @@
 r"""Error-controlled coupled runs and their tight reference (docs/model.md §9).
 
 :func:`simulate_coupled` runs :mod:`myotendon.mujoco.adaptive`'s third-order (``"ars443"``),
-fourth-order (``"ark436"``) or fifth-order (``"ark548"``) method (``MusculoskeletalModel.simulate(..., method="ars443",
-rtol=..., atol=...)`` calls it);
+fourth-order (``"ark436"``) or fifth-order (``"ark548"``) method
+(``MusculoskeletalModel.simulate(..., method="ars443", rtol=..., atol=...)`` calls it);
 :func:`coupled_reference` solves the same continuous system with SciPy (``DOP853`` or
 ``Radau`` at ``rtol`` 1e-13), for tests and benchmarks.
 
