@@ -76,6 +76,42 @@ coupled loop, without Numba's reference counting, since a seam's implementation 
 arrays it is handed and allocates none (each array taken out of a structure would otherwise
 cost an atomic increment and decrement per call)."""
 
+
+
+def _noalias_supported() -> bool:
+    """Whether the installed Numba has the ``noalias`` compiler flag :data:`NOALIAS` sets (read
+    in ``numba/core/compiler.py``, ``callconv.py`` and ``options.py`` of Numba 0.68)."""
+    try:
+        from numba.core import cpu, options
+        from numba.core.compiler import Flags
+    except ImportError:  # pragma: no cover - a Numba without these modules
+        return False
+    version = tuple(int(x) for x in numba.__version__.split(".")[:2])
+    return ((0, 68) <= version < (0, 69) and hasattr(Flags, "noalias")
+            and hasattr(cpu, "CPUTargetOptions") and hasattr(options.TargetOptions, "Mapping"))
+
+
+def _allow_noalias() -> dict:
+    """The jit options of :data:`NOALIAS`, registering the option with Numba's CPU target
+    where :func:`_noalias_supported` (nothing elsewhere: the kernels compile as they would)."""
+    if not _noalias_supported():
+        return {}
+    from numba.core import cpu, options
+
+    if not hasattr(cpu.CPUTargetOptions, "noalias"):
+        cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
+    return {"noalias": True}
+
+
+NOALIAS = _allow_noalias()
+"""Extra ``kernel`` options that mark every array argument ``noalias`` (LLVM's ``restrict``):
+no two arguments share memory that the kernel writes. A loop that writes several arrays and
+reads many more vectorizes only so: otherwise LLVM would have to compare every pair of them at
+run time, and gives up past a few ("too many memory checks needed"). Numba has the flag
+(``Flags.noalias``, which its parallel gufuncs set) but no jit option for it; this adds one
+on the Numba version it was read in and is empty on others. Only for kernels whose callers
+never pass overlapping arrays (the energy meter: its accumulator is its own)."""
+
 SEAM_POLICIES = ("inline", "call")
 """How a seam's implementation enters the compiled caller (see :func:`seam`)."""
 

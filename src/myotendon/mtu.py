@@ -117,11 +117,18 @@ def strain(p, i, l_mtu, l_ce):
     return (l_mtu - l_ce - l_slack) / l_slack
 
 
+@kernel(inline="always")
+def tendon_force(p, i, l_mtu, l_ce):
+    """Tendon force ``F_SE = F_max f_SE((l_mtu - l_ce - l_slack) / l_slack)`` [N] (docs/model.md §1), which
+    is the muscle force ``F_M``; inlined into its caller (:func:`tension` is the same as a call)."""
+    return p[P_F_MAX, i] * f_se(strain(p, i, l_mtu, l_ce), p[P_EPS_REF, i])
+
+
 @kernel
 def tension(p, i, l_mtu, l_ce):
     """Tendon force ``F_SE = F_max f_SE((l_mtu - l_ce - l_slack) / l_slack)`` [N] (docs/model.md §1), which
-    is the muscle force ``F_M``."""
-    return p[P_F_MAX, i] * f_se(strain(p, i, l_mtu, l_ce), p[P_EPS_REF, i])
+    is the muscle force ``F_M``: :func:`tendon_force` as a call of its own."""
+    return tendon_force(p, i, l_mtu, l_ce)
 
 
 @kernel(inline="always")
@@ -134,25 +141,40 @@ def taut_length(p, i, form, l_mtu):
     return max(x_slack, x_buffer) if form == GH2010 else x_slack
 
 
+@kernel(inline="always")
+def element_forces(p, i, form, l_mtu, l_ce, v_ce, a):
+    """Element forces ``(F_CE, F_PE, F_BE, F_SE)`` in N from the state (docs/model.md §1).
+
+    ``l_mtu``, ``l_ce`` in m, ``v_ce`` in m/s (lengthening positive), ``a`` in [0, 1]. Inlined
+    into its caller, so that a loop over muscles that needs the forces (the energy meter)
+    vectorizes; :func:`forces` is the same as a call of its own.
+    """
+    # parameters first, before the branch (see v_ce_explicit)
+    f_max = p[P_F_MAX, i]
+    l_opt = p[P_L_OPT, i]
+    w, c, n, k, eps_pe, eps_be = p[P_W, i], p[P_C, i], p[P_N, i], p[P_K, i], p[P_EPS_PE, i], p[P_EPS_BE, i]
+    x = l_ce / l_opt
+    v = v_ce / (p[P_V_MAX, i] * l_opt)
+    f_t = tendon_force(p, i, l_mtu, l_ce)
+    fv = f_v(v, n, k)
+    f_ce = a * f_max * f_l(x, w, c) * fv
+    f_par = f_max * f_pe(x, eps_pe)
+    if form == GH2010:
+        f_par *= fv
+        f_buf = f_max * f_be(x, w, eps_be)
+    else:
+        f_buf = 0.0
+    return f_ce, f_par, f_buf, f_t
+
+
 @kernel
 def forces(p, i, form, l_mtu, l_ce, v_ce, a):
-    """Element forces ``(F_CE, F_PE, F_BE, F_SE)`` in N from the state (docs/model.md §1).
+    """Element forces ``(F_CE, F_PE, F_BE, F_SE)`` in N from the state (docs/model.md §1):
+    :func:`element_forces` as a call of its own.
 
     ``l_mtu``, ``l_ce`` in m, ``v_ce`` in m/s (lengthening positive), ``a`` in [0, 1].
     """
-    f_max = p[P_F_MAX, i]
-    l_opt = p[P_L_OPT, i]
-    x = l_ce / l_opt
-    v = v_ce / (p[P_V_MAX, i] * l_opt)
-    fv = f_v(v, p[P_N, i], p[P_K, i])
-    f_ce = a * f_max * f_l(x, p[P_W, i], p[P_C, i]) * fv
-    f_par = f_max * f_pe(x, p[P_EPS_PE, i])
-    if form == GH2010:
-        f_par *= fv
-        f_buf = f_max * f_be(x, p[P_W, i], p[P_EPS_BE, i])
-    else:
-        f_buf = 0.0
-    return f_ce, f_par, f_buf, tension(p, i, l_mtu, l_ce)
+    return element_forces(p, i, form, l_mtu, l_ce, v_ce, a)
 
 
 @kernel(inline="always")

@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from myotendon._jit import NOALIAS, kernel
 from myotendon.checks import positive
 from myotendon.energy.params import MetabolicParams, check_matches
 from myotendon.energy.rates import (
@@ -67,14 +68,53 @@ def _energy_meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
     last = acc.metered[0]
     if last == k:
         return
-    for i in range(a.shape[0]):
-        r = state_rate_terms(kind.model, kind.mp, p, form, i, u[i], a[i], l_mtu[i], l_ce[i],
-                             v_ce[i])
-        for j in range(N_ROWS):
-            if last >= 0:
-                acc.energy[j, i] += 0.5 * (k - last) * kind.dt * (acc.rate[j, i] + r[j])
-            acc.rate[j, i] = r[j]
+    if last >= 0:
+        meter_muscles(kind.model, kind.mp, p, form, u, a, l_mtu, l_ce, v_ce, acc.energy,
+                      acc.rate, 0.5 * (k - last) * kind.dt)
+    else:
+        first_rates(kind.model, kind.mp, p, form, u, a, l_mtu, l_ce, v_ce, acc.rate)
     acc.metered[0] = k
+
+
+# The two loops below are functions of their own, called by every loop that meters (never
+# inlined into it): over flat arrays with no two sharing memory (NOALIAS), LLVM vectorizes the
+# loop over muscles -- with the accumulators and parameters as structure fields, the pairs of
+# arrays it would have to check for overlap at run time were too many, and it stayed scalar --
+# and the compiled step around the call is the same code whether it meters or not. The rows
+# are written out: a loop over the rows of the tuple would index it at run time.
+
+
+@kernel(_nrt=False, **NOALIAS)
+def meter_muscles(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, energy, rate, h):
+    """Every muscle's rates by ``model`` at a state into ``rate`` (``(N_ROWS, n)``), and the
+    trapezoid ``h (rate_last + rate_now)`` added to ``energy``: ``h`` [s] is half the time
+    since the rates in ``rate`` were taken."""
+    for i in range(a.shape[0]):
+        r0, r1, r2, r3, r4 = state_rate_terms(model, mp, p, form, i, u[i], a[i], l_mtu[i],
+                                              l_ce[i], v_ce[i])
+        energy[0, i] += h * (rate[0, i] + r0)
+        energy[1, i] += h * (rate[1, i] + r1)
+        energy[2, i] += h * (rate[2, i] + r2)
+        energy[3, i] += h * (rate[3, i] + r3)
+        energy[4, i] += h * (rate[4, i] + r4)
+        rate[0, i] = r0
+        rate[1, i] = r1
+        rate[2, i] = r2
+        rate[3, i] = r3
+        rate[4, i] = r4
+
+
+@kernel(_nrt=False, **NOALIAS)
+def first_rates(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, rate):
+    """The rates of :func:`meter_muscles` into ``rate``, nothing integrated (the first step)."""
+    for i in range(a.shape[0]):
+        r0, r1, r2, r3, r4 = state_rate_terms(model, mp, p, form, i, u[i], a[i], l_mtu[i],
+                                              l_ce[i], v_ce[i])
+        rate[0, i] = r0
+        rate[1, i] = r1
+        rate[2, i] = r2
+        rate[3, i] = r3
+        rate[4, i] = r4
 
 
 def meter_result(kind: EnergyMeter, acc: MeterState, names: tuple[str, ...],

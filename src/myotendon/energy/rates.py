@@ -59,7 +59,7 @@ from myotendon.energy.params import (
 from myotendon.energy.umberger2010 import Umberger2010
 from myotendon.energy.wang2012 import Wang2012
 from myotendon.errors import ParameterError, bad
-from myotendon.mtu import forces, formulation_code
+from myotendon.mtu import element_forces, formulation_code
 from myotendon.params import P_C, P_F_MAX, P_L_OPT, P_V_MAX, P_W, MusclesLike, as_muscle_set
 
 Model = Union[Wang2012, Bhargava2004, Umberger2010]
@@ -116,7 +116,7 @@ def muscle_inputs(p, i, form, l_mtu, l_ce, v_ce, a):
     """What the metabolic models read from muscle ``i`` of ours at a state (module docstring):
     ``(l_norm, f_active, f_passive, f_tendon, f_l)``, forces in N."""
     l_opt, w, c = p[P_L_OPT, i], p[P_W, i], p[P_C, i]
-    f_ce, f_pe, f_be, f_se = forces(p, i, form, l_mtu, l_ce, v_ce, a)
+    f_ce, f_pe, f_be, f_se = element_forces(p, i, form, l_mtu, l_ce, v_ce, a)
     x = l_ce / l_opt
     return x, f_ce, f_pe - f_be, f_se, _f_l(x, w, c)
 
