@@ -41,6 +41,59 @@ def test_wang2012_matches_the_formulas(gh2010, u, a, l_norm, v):
     assert r["total"][0] == pytest.approx(sum(want), rel=1e-12)
 
 
+def _sin_versin_exact(x):
+    """``(sin x, 1 - cos x)`` of the double ``x`` by their Taylor series in 50-digit decimals."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 50
+        x = Decimal(x)
+        z = x * x
+        term, s, k = x, x, 1
+        while abs(term) > Decimal(10) ** -45 * abs(s):
+            term = -term * z / ((2 * k) * (2 * k + 1))
+            s, k = s + term, k + 1
+        term, v, k = z / 2, z / 2, 2
+        while v and abs(term) > Decimal(10) ** -45 * abs(v):
+            term = -term * z / ((2 * k - 1) * (2 * k))
+            v, k = v + term, k + 1
+        return float(s), float(v)
+
+
+def test_wang2012_sine_and_versine_are_the_c_librarys_to_a_few_ulp():
+    # the Wang kernel's sin(pi u / 2) and 1 - cos(pi u / 2) are polynomials (so the meter's
+    # loop vectorizes); over u in [0, 1] they must be what the C library gives, and the versine
+    # must not cancel where 1 - cos does (small u)
+    from myotendon._jit import kernel
+    from myotendon.energy.wang2012 import HALF_PI, sin_versin_half_pi
+
+    @kernel(cache=False)
+    def over(u, s, v):
+        for i in range(u.shape[0]):
+            s[i], v[i] = sin_versin_half_pi(u[i])
+
+    rng = np.random.default_rng(11)
+    edges = [0.0, 5e-324, 1e-300, 1e-12, 1e-8, 0.25, 0.5, np.nextafter(0.5, 0.0),
+             np.nextafter(0.5, 1.0), 0.75, np.nextafter(1.0, 0.0), 1.0]
+    u = np.concatenate([np.linspace(0.0, 1.0, 100_001), rng.random(100_000), edges])
+    s, v = np.empty_like(u), np.empty_like(u)
+    over(u, s, v)
+    ref_sin = np.array([math.sin(HALF_PI * x) for x in u])
+    assert np.all(np.abs(s - ref_sin) <= 2.0 * np.spacing(np.abs(ref_sin)))
+    assert np.all((s >= 0.0) & (s <= 1.0) & (v >= 0.0) & (v <= 1.0))
+    assert (s[-1], v[-1], s[-12], v[-12]) == (1.0, 1.0, 0.0, 0.0)
+    # the versine against an exact one, down to tiny u where 1 - cos(x) is 0 or one ulp of 1
+    few = np.concatenate([rng.random(400), 10.0 ** -rng.uniform(0.0, 300.0, 200), edges])
+    s, v = np.empty_like(few), np.empty_like(few)
+    over(few, s, v)
+    exact = np.array([_sin_versin_exact(HALF_PI * x) for x in few])
+    assert np.all(np.abs(s - exact[:, 0]) <= 2.0 * np.spacing(np.abs(exact[:, 0])))
+    assert np.all(np.abs(v - exact[:, 1]) <= 4.0 * np.spacing(np.abs(exact[:, 1])))
+    small = few < 1e-4
+    assert np.any(np.abs((1.0 - np.cos(HALF_PI * few[small])) - exact[small, 1])
+                  > 1e6 * np.spacing(exact[small, 1]))  # what the C library's 1 - cos gives
+
+
 def test_wang2012_differs_from_bhargava_where_scone_does(gh2010):
     """Maintenance from activation (Bhargava: excitation), shortening heat from the tendon force
     (Bhargava: active + passive fibre force), positive work only, no heat floor, 1.51 W/kg basal."""

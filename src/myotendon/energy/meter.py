@@ -68,53 +68,75 @@ def _energy_meter(kind, p, form, u, a, l_mtu, l_ce, v_ce, acc, k):
     last = acc.metered[0]
     if last == k:
         return
+    e, q = acc.energy, acc.rate
     if last >= 0:
-        meter_muscles(kind.model, kind.mp, p, form, u, a, l_mtu, l_ce, v_ce, acc.energy,
-                      acc.rate, 0.5 * (k - last) * kind.dt)
+        meter_muscles(kind.model, kind.mp, p, form, u, a, l_mtu, l_ce, v_ce,
+                      e[0], e[1], e[2], e[3], e[4], q[0], q[1], q[2], q[3], q[4],
+                      0.5 * (k - last) * kind.dt)
     else:
-        first_rates(kind.model, kind.mp, p, form, u, a, l_mtu, l_ce, v_ce, acc.rate)
+        first_rates(kind.model, kind.mp, p, form, u, a, l_mtu, l_ce, v_ce,
+                    q[0], q[1], q[2], q[3], q[4])
     acc.metered[0] = k
 
 
-# The two loops below are functions of their own, called by every loop that meters (never
-# inlined into it): over flat arrays with no two sharing memory (NOALIAS), LLVM vectorizes the
-# loop over muscles -- with the accumulators and parameters as structure fields, the pairs of
-# arrays it would have to check for overlap at run time were too many, and it stayed scalar --
-# and the compiled step around the call is the same code whether it meters or not. The rows
-# are written out: a loop over the rows of the tuple would index it at run time.
+# How the meter's loop over muscles vectorizes. LLVM turns a loop into vector instructions only
+# where it can show that the arrays written do not overlap those read, or check it at run time;
+# with the accumulators and parameters as fields of the loop's structures the pairs to check
+# were too many ("too many memory checks needed") and the loop stayed scalar. So the loops
+# below are kernels of their own over flat arrays marked as not sharing memory (NOALIAS), with
+# each row of the accumulators an array of its own (rows of one array would still need the
+# check). The rows are written out, since a loop over the rows of the tuple would index it at
+# run time. The muscles are taken four at a time (LLVM's vector width here), and the one to
+# three left over by a loop that LLVM knows runs at most three times.
+
+
+@kernel(inline="always")
+def _meter_muscle(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, e0, e1, e2, e3, e4,
+                  q0, q1, q2, q3, q4, i, h):
+    r0, r1, r2, r3, r4 = state_rate_terms(model, mp, p, form, i, u[i], a[i], l_mtu[i], l_ce[i],
+                                          v_ce[i])
+    e0[i] += h * (q0[i] + r0)
+    e1[i] += h * (q1[i] + r1)
+    e2[i] += h * (q2[i] + r2)
+    e3[i] += h * (q3[i] + r3)
+    e4[i] += h * (q4[i] + r4)
+    q0[i] = r0
+    q1[i] = r1
+    q2[i] = r2
+    q3[i] = r3
+    q4[i] = r4
 
 
 @kernel(_nrt=False, **NOALIAS)
-def meter_muscles(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, energy, rate, h):
-    """Every muscle's rates by ``model`` at a state into ``rate`` (``(N_ROWS, n)``), and the
-    trapezoid ``h (rate_last + rate_now)`` added to ``energy``: ``h`` [s] is half the time
-    since the rates in ``rate`` were taken."""
-    for i in range(a.shape[0]):
-        r0, r1, r2, r3, r4 = state_rate_terms(model, mp, p, form, i, u[i], a[i], l_mtu[i],
-                                              l_ce[i], v_ce[i])
-        energy[0, i] += h * (rate[0, i] + r0)
-        energy[1, i] += h * (rate[1, i] + r1)
-        energy[2, i] += h * (rate[2, i] + r2)
-        energy[3, i] += h * (rate[3, i] + r3)
-        energy[4, i] += h * (rate[4, i] + r4)
-        rate[0, i] = r0
-        rate[1, i] = r1
-        rate[2, i] = r2
-        rate[3, i] = r3
-        rate[4, i] = r4
+def meter_muscles(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, e0, e1, e2, e3, e4,
+                  q0, q1, q2, q3, q4, h):
+    """Every muscle's rates by ``model`` at a state into the rows ``q0`` .. ``q4`` of the
+    accumulator's rates, and the trapezoid ``h (rate_last + rate_now)`` added to its energy
+    rows ``e0`` .. ``e4``: ``h`` [s] is half the time since the rates in ``q`` were taken."""
+    n = a.shape[0]
+    whole = (n >> 2) << 2
+    for i in range(whole):
+        _meter_muscle(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, e0, e1, e2, e3, e4,
+                      q0, q1, q2, q3, q4, i, h)
+    # at most 3 left: LLVM then runs them as one group of four with the lanes past the end
+    # masked off, in vector code too (an unsigned index: no test for a negative one)
+    for j in range(n & 3):
+        _meter_muscle(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, e0, e1, e2, e3, e4,
+                      q0, q1, q2, q3, q4, np.uint64(whole + j), h)
 
 
 @kernel(_nrt=False, **NOALIAS)
-def first_rates(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, rate):
-    """The rates of :func:`meter_muscles` into ``rate``, nothing integrated (the first step)."""
+def first_rates(model, mp, p, form, u, a, l_mtu, l_ce, v_ce, q0, q1, q2, q3, q4):
+    """The rates of :func:`meter_muscles` into ``q0`` .. ``q4``, nothing integrated (the first
+    step)."""
     for i in range(a.shape[0]):
         r0, r1, r2, r3, r4 = state_rate_terms(model, mp, p, form, i, u[i], a[i], l_mtu[i],
                                               l_ce[i], v_ce[i])
-        rate[0, i] = r0
-        rate[1, i] = r1
-        rate[2, i] = r2
-        rate[3, i] = r3
-        rate[4, i] = r4
+        q0[i] = r0
+        q1[i] = r1
+        q2[i] = r2
+        q3[i] = r3
+        q4[i] = r4
 
 
 def meter_result(kind: EnergyMeter, acc: MeterState, names: tuple[str, ...],
