@@ -45,13 +45,14 @@ def test_third_order_on_a_smooth_scene(mass):
     assert np.all(orders > 2.8), orders
 
 
+@pytest.mark.parametrize("method", ["ars443", "ark436", "ark548"])
 @pytest.mark.parametrize("excitation", [0.3, square], ids=["constant", "square"])
-def test_error_follows_the_tolerance(mass, excitation):
+def test_error_follows_the_tolerance(mass, excitation, method):
     grid = np.arange(0, 51) * 0.01
     ref = coupled_reference(mass, 0.5, excitation, t_eval=grid)
     errs, steps = [], []
     for rtol in (1e-4, 1e-6, 1e-8):
-        res = mass.simulate(0.5, excitation, method="ars443", rtol=rtol, atol=rtol / 100,
+        res = mass.simulate(0.5, excitation, method=method, rtol=rtol, atol=rtol / 100,
                             t_eval=grid)
         assert res.success and res.counters["failed"] == 0
         np.testing.assert_allclose(res.t, grid, rtol=0, atol=1e-12)
@@ -62,6 +63,70 @@ def test_error_follows_the_tolerance(mass, excitation):
     assert errs[0] > errs[1] > errs[2], errs
     assert steps[0] < steps[1] < steps[2]
     assert errs[2] < 1e-7 and errs[1] < 1e-5, errs
+
+
+def test_fourth_order_on_a_smooth_scene(mass):
+    # the scene of the third-order test, by "ark436" (every muscle active, so every step is an
+    # ARK4(3)6L[2]SA step)
+    T = 0.1
+    ref = coupled_reference(mass, T, 0.8, a0=0.3, t_eval=[T])
+    errs = []
+    for n_steps in (20, 40, 80, 160):
+        res = simulate_coupled(mass, T, 0.8, a0=0.3, h_fixed=T / n_steps, t_eval=[T],
+                               method="ark436")
+        assert res.counters["steps"] == n_steps
+        assert res.counters["evaluations"] == 6 * n_steps
+        errs.append(abs(res.qpos[-1, 0] - ref.qpos[-1, 0]))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 3.7), orders
+
+
+@pytest.mark.parametrize("name", ["ark436", "ark548"])
+def test_ark_tableaus_have_their_orders(name):
+    # the coefficients as typed: each part and the coupling of order 4 (the conditions checked
+    # here; ARK5(4)8L[2]SA's fifth-order bushy-tree ones too), the embedded weights one order
+    # less, the first stage explicit in both parts, the implicit part stiffly accurate
+    from myotendon.mujoco import adaptive as ad
+
+    ae, ai, b, d, c, gamma = {
+        "ark436": (ad.AE4, ad.AI4, ad.B4, ad.D4, ad.C4, ad.GAMMA4),
+        "ark548": (ad.AE5, ad.AI5, ad.B5, ad.D5, ad.C5, ad.GAMMA5)}[name]
+    ns = b.size
+    np.testing.assert_allclose(ai.sum(axis=1), c, atol=1e-15)
+    np.testing.assert_allclose(ae.sum(axis=1), c, atol=1e-15)
+    np.testing.assert_array_equal(ai[ns - 1], b)
+    assert np.all(np.triu(ae) == 0) and ai[0, 0] == 0 and np.all(np.diag(ai)[1:] == gamma)
+    for a_ in (ae, ai):
+        third = [d.sum() - 1, d @ c - 1 / 2, d @ c**2 - 1 / 3, d @ a_ @ c - 1 / 6]
+        fourth = [b @ c**3 - 1 / 4, b @ (c * (a_ @ c)) - 1 / 8, b @ a_ @ c**2 - 1 / 12,
+                  b @ a_ @ a_ @ c - 1 / 24]
+        np.testing.assert_allclose(third, 0, atol=1e-15)
+        np.testing.assert_allclose([b.sum() - 1, b @ c - 1 / 2, b @ c**2 - 1 / 3,
+                                    b @ a_ @ c - 1 / 6, *fourth], 0, atol=1e-15)
+        if name == "ark548":
+            np.testing.assert_allclose([b @ c**4 - 1 / 5, b @ a_ @ c**3 - 1 / 20,
+                                        b @ a_ @ a_ @ a_ @ c - 1 / 120], 0, atol=1e-15)
+    coupling = [b @ ae @ ai @ c - 1 / 24, b @ ai @ ae @ c - 1 / 24, b @ (c * (ai @ c)) - 1 / 8]
+    np.testing.assert_allclose(coupling, 0, atol=1e-15)
+
+
+def test_fifth_order_pair_on_a_smooth_scene(mass):
+    # ARK5(4)8L[2]SA on the smooth scene: the error falls by more than 2^4 per halving and is
+    # far below the fourth-order pair's at the same steps
+    T = 0.1
+    ref = coupled_reference(mass, T, 0.8, a0=0.3, t_eval=[T])
+    errs = {}
+    for method in ("ark436", "ark548"):
+        errs[method] = []
+        for n_steps in (10, 20, 40, 80):
+            res = simulate_coupled(mass, T, 0.8, a0=0.3, h_fixed=T / n_steps, t_eval=[T],
+                                   method=method)
+            errs[method].append(abs(res.qpos[-1, 0] - ref.qpos[-1, 0]))
+        if method == "ark548":
+            assert res.counters["evaluations"] == 8 * n_steps
+    e5 = np.array(errs["ark548"])
+    assert np.all(np.log2(e5[:-1] / e5[1:]) > 4.1), e5
+    assert np.all(e5 < 0.1 * np.array(errs["ark436"]))
 
 
 def test_steps_end_on_excitation_changes(mass):
@@ -81,7 +146,8 @@ def test_piecewise_excitation_breaks_only_where_it_changes():
     assert e.rows[:, 0].tolist() == [0.2, 0.0, 1.0]  # clamped to [0, 1]
 
 
-def test_through_zero_activation_the_arm_never_fails(arm):
+@pytest.mark.parametrize("method", ["ars443", "ark436", "ark548"])
+def test_through_zero_activation_the_arm_never_fails(arm, method):
     # random excitations held 0.1 s, 40 % of them exactly zero; muscles start at a = 0 where the
     # first row is zero: the fibre is at the singular point of the explicit relation, which the
     # method never evaluates
@@ -90,7 +156,7 @@ def test_through_zero_activation_the_arm_never_fails(arm):
     rows[rng.uniform(size=rows.shape) < 0.4] = 0.0
     rows[0, :3] = 0.0
     table = np.repeat(rows, 100, axis=0)
-    res = arm.simulate(6.0, table, method="ars443", rtol=1e-5, atol=1e-7,
+    res = arm.simulate(6.0, table, method=method, rtol=1e-5, atol=1e-7,
                        t_eval=np.arange(0, 601) * 0.01)
     assert res.success, res.message
     assert res.counters["failed"] == 0
@@ -147,3 +213,34 @@ def test_error_scale_uses_the_largest_magnitude_so_far():
     expected = abs(1e-3 * w) / (1e-9 + 1e-6 * 0.5) / 2.0  # RMS over 4 components
     assert norm(0.5) == pytest.approx(expected, rel=1e-12)
     assert norm(0.0) == pytest.approx(norm(0.5) * (1e-9 + 0.5e-6) / 1e-9, rel=1e-12)
+
+
+def test_first_state_matches_the_checked_equilibrium(arm):
+    # the compiled set-up (lengths, static equilibrium, first rates in one call) starts every
+    # fibre where the validated Python equilibrium puts it
+    from myotendon.mtu import equilibrium
+
+    q0 = arm.mj_model.qpos0 + 0.3
+    a0 = np.linspace(0.0, 1.0, arm.n_muscles)
+    res = arm.simulate(0.01, 0.2, method="ars443", qpos0=q0, a0=a0, t_eval=[0.01])
+    expected = equilibrium(arm.muscles, arm.lengths(q0), a0)
+    np.testing.assert_array_equal(res.muscles.l_ce[0], expected)
+    np.testing.assert_array_equal(res.muscles.l_mtu[0], arm.lengths(q0))
+
+
+def test_no_equilibrium_at_the_start_is_named(mass):
+    from myotendon.errors import EquilibriumError
+
+    # a path shorter than the balanced fibre: the checked equilibrium names muscle and length
+    with pytest.raises(EquilibriumError, match="lifter.*l_mtu"):
+        mass.simulate(0.01, 0.3, method="ars443", qpos0=[0.44])
+
+
+def test_mujoco_timer_is_back_after_a_run(mass):
+    # the run switches MuJoCo's profiling timer off (it reads the clock at every stage) and
+    # puts it back
+    from myotendon.mujoco import _capi
+
+    before = _capi._MJCB_TIME.value
+    mass.simulate(0.05, square, method="ars443", rtol=1e-6, atol=1e-8)
+    assert _capi._MJCB_TIME.value == before
