@@ -50,7 +50,7 @@ import mujoco
 from numba import types
 
 __all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_solveM2", "mj_step", "mj_step1",
-           "mj_step2", "mju_copy", "timer_off"]
+           "mj_step2", "timer_off"]
 
 
 def _library() -> Path:
@@ -96,8 +96,6 @@ mj_solveM2 = types.ExternalFunction(
 sqrtInvD, int n)``: half of ``mj_solveM``, ``x = sqrtInvD L'^-1 y`` for ``n`` right-hand sides
 (rows of ``nv``), with ``sqrtInvD`` the square roots of ``mjData.qLDiagInv`` (``1/diag(D)``) as
 the caller passes them; then ``y' M^-1 y = x' x``."""
-mju_copy = types.ExternalFunction("mju_copy", types.void(types.uintp, types.uintp, types.int32))
-"""``void mju_copy(mjtNum* res, const mjtNum* vec, int n)``: copy ``n`` numbers."""
 
 
 _MJCB_TIME = ctypes.c_void_p.in_dll(ctypes.CDLL(str(LIBRARY)), "mjcb_time")

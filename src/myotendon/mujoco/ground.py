@@ -76,7 +76,7 @@ from numpy.typing import NDArray
 
 from myotendon._jit import kernel
 from myotendon.errors import ParameterError
-from myotendon.mujoco._capi import mj_jacSite, mj_solveM2, mju_copy
+from myotendon.mujoco._capi import mj_jacSite, mj_solveM2
 from myotendon.mujoco.stages import FORCES, apply_forces
 
 __all__ = [
@@ -117,7 +117,6 @@ class GeyerGround(NamedTuple):
     lim_upper: NDArray[np.float64]
     lim_k: NDArray[np.float64]
     lim_w: NDArray[np.float64]
-    dinv_offset: np.uint64          # bytes from mjData.qvel to mjData.qLDiagInv (mod 2^64)
     jac: NDArray[np.float64]        # (n_points, 3, nv)
     rows: NDArray[np.float64]       # (1 + n_rows, nv): the step's other forces, then J's rows
     half: NDArray[np.float64]       # (1 + n_rows, nv): the half solve D^-1/2 L'^-1 of each
@@ -214,32 +213,12 @@ def geyer_ground(m: mujoco.MjModel, sites: list[str], params: dict[str, float], 
     n_r = 2 * n_p + n_l
     return GeyerGround(
         np.array(ids, dtype=np.int64), p, int(userdata_adr), arr("qpos", np.int64),
-        arr("dof", np.int64), arr("lower"), arr("upper"), arr("k"), arr("w"), dinv_offset(m),
+        arr("dof", np.int64), arr("lower"), arr("upper"), arr("k"), arr("w"),
         np.zeros((n_p, 3, nv)), np.zeros((1 + n_r, nv)), np.zeros((1 + n_r, nv)), np.zeros(nv),
         np.zeros((n_r, n_r)), np.zeros(n_r), np.zeros((n_r, n_r)), np.zeros(n_r), np.zeros(n_r),
         np.zeros((n_r, 4)), np.zeros((n_r, 2), dtype=np.int64), np.zeros(n_r + 1, dtype=np.int64),
         np.full(n_p, -1, dtype=np.int64), np.zeros((n_p, 10)), np.zeros((n_l, 3)),
         np.zeros(4, dtype=np.int64))
-
-
-def dinv_offset(m: mujoco.MjModel) -> np.uint64:
-    """Where ``mjData.qLDiagInv`` (``1/diag(D)`` of the inertia's factor) lies relative to
-    ``mjData.qvel``, in bytes modulo 2^64, for every ``MjData`` of ``m``: both are arrays of
-    MuJoCo's one data buffer, which ``mj_makeData`` lays out from the model's sizes alone, so
-    the compiled step finds the factor from the engine's ``qvel`` (checked on two buffers).
-
-    >>> m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><freejoint/>"
-    ...     "<geom size='0.1'/></body></worldbody></mujoco>")
-    >>> d = mujoco.MjData(m)
-    >>> int(d.qvel.ctypes.data + int(dinv_offset(m))) % 2**64 == d.qLDiagInv.ctypes.data
-    True
-    """
-    offsets = set()
-    for d in (mujoco.MjData(m), mujoco.MjData(m)):
-        offsets.add(d.qLDiagInv.ctypes.data - d.qvel.ctypes.data)
-    if len(offsets) != 1:  # not MuJoCo's layout as this module knows it
-        raise RuntimeError(f"mjData.qLDiagInv is not at a fixed place from qvel: {offsets}")
-    return np.uint64(offsets.pop() % 2**64)
 
 
 # --- the compiled kind ----------------------------------------------------------------------
@@ -495,9 +474,8 @@ def _project(g, engine, n_cand):
     ``rows[0]``), from half solves: with ``M = L' D L`` (MuJoCo's factor) and
     ``x = D^-1/2 L'^-1 y`` of each row, ``y_a' M^-1 y_b = x_a' x_b``."""
     nv = engine.qvel.shape[0]
-    mju_copy(g.sqrt_dinv.ctypes.data, engine.qvel.ctypes.data + g.dinv_offset, np.int32(nv))
     for i in range(nv):
-        g.sqrt_dinv[i] = np.sqrt(g.sqrt_dinv[i])
+        g.sqrt_dinv[i] = np.sqrt(engine.qLDiagInv[i])
     mj_solveM2(engine.m_ptr, engine.d_ptr, g.half.ctypes.data, g.rows.ctypes.data,
                g.sqrt_dinv.ctypes.data, np.int32(1 + n_cand))
     for a in range(n_cand):

@@ -634,7 +634,7 @@ def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
         m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
         d.ten_velocity, *tendon_jacobian(m, d),
         m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
-        d.qfrc_bias, d.qfrc_passive, d.sensordata)
+        d.qfrc_bias, d.qfrc_passive, d.sensordata, d.qLDiagInv)
 
 
 def slack_reasons(muscles: Any, l_mtu: NDArray[np.float64], l_ce: NDArray[np.float64],

@@ -131,6 +131,7 @@ class Engine(NamedTuple):
     qfrc_bias: NDArray[np.float64]
     qfrc_passive: NDArray[np.float64]
     sensordata: NDArray[np.float64]
+    qLDiagInv: NDArray[np.float64]
 
 
 class MuscleModel(NamedTuple):
