@@ -53,10 +53,11 @@ only ``J W = J M^-1 J'`` and ``J M^-1 qfrc``: with MuJoCo's own tree-sparse fact
 ``M = L' D L`` (``mj_step1`` made it) and the half solve ``x = D^-1/2 L'^-1 y`` of each row
 (``mj_solveM2``, one call for ``r + 1`` right-hand sides), ``y_a' M^-1 y_b = x_a' x_b``. No
 dense ``nv x nv`` matrix is formed and no full solve is made. The solved forces are written
-to ``qfrc_applied``, so that MuJoCo's own step makes ``a``. Then the state machine is checked on the solved forces: a point whose vertical force
-came out negative is dropped, a sticking point past its friction limit slides, a sliding point
-whose velocity would reverse sticks, and the small system is solved again with the same ``J W``
-(each point changes at most once per step). The point's state, anchor and solved force are
+to ``qfrc_applied``, so that MuJoCo's own step makes ``a``. Then the state machine is checked
+on the solved forces: a point whose vertical force came out negative is dropped, a sticking
+point past its friction limit slides, a sliding point whose velocity would reverse sticks, and
+the small system is solved again with the same ``J W`` (each point changes at most once per
+step). The point's state, anchor and solved force are
 kept in MuJoCo's ``userdata`` (:data:`U_STATE` ...), so a snapshot carries them and a
 controller reads them.
 
