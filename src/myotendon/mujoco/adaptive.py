@@ -467,6 +467,50 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
 
 
 @kernel(inline="always")
+def _explicit_sum(q, v, ke_q, ke_v, w, n_terms, h, q_out, v_out):
+    """The body's state ``(q, v) + h sum_r w[r] k_r`` over the first ``n_terms`` stages' rates
+    into ``q_out, v_out`` (a stage of the explicit part, or a step's end); False where it is not
+    finite or absurd."""
+    for j in range(q.shape[0]):
+        dq = 0.0
+        dv = 0.0
+        for r in range(n_terms):
+            dq += w[r] * ke_q[r, j]
+            dv += w[r] * ke_v[r, j]
+        q_out[j] = q[j] + h * dq
+        v_out[j] = v[j] + h * dv
+        if not (abs(q_out[j]) <= QMAX and abs(v_out[j]) <= QMAX):
+            return False
+    return True
+
+
+@kernel(inline="always")
+def _implicit_stage(p, form, u, a, l_ce, w, r0, s, h, hg, ki_a, ki_l, i, v_guess, l_mtu_i, a_s,
+                    l_s, k):
+    """Muscle ``i`` at implicit stage ``s`` (weights ``w`` of the earlier stages' rates from
+    ``r0``, diagonal ``hg = gamma h``): the activation solved exactly with the step's starting
+    time constant, the fibre by the balance solve from ``v_guess``; its stage values into
+    ``a_s, l_s`` and its rates into ``ki_*[s]``."""
+    da = 0.0
+    dl = 0.0
+    for r in range(r0, s):
+        da += w[r] * ki_a[r, i]
+        dl += w[r] * ki_l[r, i]
+    known_a = a[i] + h * da
+    known_l = l_ce[i] + h * dl
+    # the held excitation is never crossed: the time constant of the step's start
+    tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
+    a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
+    a_i = min(max(a_i, 0.0), 1.0)
+    l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu_i)
+    k[K_NEWTON] += it
+    ki_a[s, i] = (a_i - known_a) / hg
+    ki_l[s, i] = (l_i - known_l) / hg
+    a_s[i] = a_i
+    l_s[i] = l_i
+
+
+@kernel(inline="always")
 def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_ce, ke_q, ke_v,
               ki_a, ki_l, qs, vs, a_s, l_s, l_mtu, k):
     """One ARS(4,4,3) step of size ``h`` from ``(q, v, a, l_ce)`` with ``acc`` its rates; the
@@ -482,38 +526,14 @@ def _ars_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
         ki_a[0, i] = 0.0
     hg = GAMMA * h
     for s in range(1, 5):
-        for j in range(nv):
-            dq = 0.0
-            dv = 0.0
-            for r in range(s):
-                dq += AE[s, r] * ke_q[r, j]
-                dv += AE[s, r] * ke_v[r, j]
-            qs[j] = q[j] + h * dq
-            vs[j] = v[j] + h * dv
-            if not (abs(qs[j]) <= QMAX and abs(vs[j]) <= QMAX):
-                return False
+        if not _explicit_sum(q, v, ke_q, ke_v, AE[s], s, h, qs, vs):
+            return False
         _positions(body, ten_id, qs, vs, l_mtu)
         for i in range(n):
-            da = 0.0
-            dl = 0.0
-            for r in range(1, s):
-                da += AI[s, r] * ki_a[r, i]
-                dl += AI[s, r] * ki_l[r, i]
-            known_a = a[i] + h * da
-            known_l = l_ce[i] + h * dl
-            # the held excitation is never crossed: the time constant of the step's start
-            tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
-            a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
-            a_i = min(max(a_i, 0.0), 1.0)
             # Newton starts from the last stage's fibre rate (the step's start: the last step's
-            # end rate)
-            v_guess = _rate_guess(ki_l, s, i, dv_ce[i], h)
-            l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
-            k[K_NEWTON] += it
-            ki_a[s, i] = (a_i - known_a) / hg
-            ki_l[s, i] = (l_i - known_l) / hg
-            a_s[i] = a_i
-            l_s[i] = l_i
+            # end rate); the first column of the implicit tableau is zero
+            _implicit_stage(p, form, u, a, l_ce, AI[s], 1, s, h, hg, ki_a, ki_l, i,
+                            _rate_guess(ki_l, s, i, dv_ce[i], h), l_mtu[i], a_s, l_s, k)
         k[K_EVALS] += 1
         if not _accelerations(body, act_id, p, l_mtu, l_s, ke_v[s]):
             return False
@@ -596,55 +616,23 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
         ki_l[0, i] = v_ce[i]
     hg = gamma * h
     for s in range(1, ns):
-        for j in range(nv):
-            dq = 0.0
-            dv = 0.0
-            for r in range(s):
-                dq += ae[s, r] * ke_q[r, j]
-                dv += ae[s, r] * ke_v[r, j]
-            qs[j] = q[j] + h * dq
-            vs[j] = v[j] + h * dv
-            if not (abs(qs[j]) <= QMAX and abs(vs[j]) <= QMAX):
-                return False
+        if not _explicit_sum(q, v, ke_q, ke_v, ae[s], s, h, qs, vs):
+            return False
         _positions(body, ten_id, qs, vs, l_mtu)
         for i in range(n):
-            da = 0.0
-            dl = 0.0
-            for r in range(s):
-                da += ai[s, r] * ki_a[r, i]
-                dl += ai[s, r] * ki_l[r, i]
-            known_a = a[i] + h * da
-            known_l = l_ce[i] + h * dl
-            tau = p[P_TAU, i] if u[i] >= a[i] else p[P_TAU_DEACT, i]
-            a_i = (known_a + hg * u[i] / tau) / (1.0 + hg / tau)
-            a_i = min(max(a_i, 0.0), 1.0)
             if s == 1:
                 v_guess = ki_l[0, i] + dv_ce[i] * cc[1] * h
             else:
                 v_guess = ki_l[s - 1, i] + (ki_l[s - 1, i] - ki_l[s - 2, i]) * (
                     (cc[s] - cc[s - 1]) / (cc[s - 1] - cc[s - 2]))
-            l_i, it = _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu[i])
-            k[K_NEWTON] += it
-            ki_a[s, i] = (a_i - known_a) / hg
-            ki_l[s, i] = (l_i - known_l) / hg
-            a_s[i] = a_i
-            l_s[i] = l_i
+            _implicit_stage(p, form, u, a, l_ce, ai[s], 0, s, h, hg, ki_a, ki_l, i, v_guess,
+                            l_mtu[i], a_s, l_s, k)
         k[K_EVALS] += 1
         if not _accelerations(body, act_id, p, l_mtu, l_s, ke_v[s]):
             return False
         for j in range(nv):
             ke_q[s, j] = vs[j]
-    for j in range(nv):
-        dq = 0.0
-        dv = 0.0
-        for r in range(ns):
-            dq += bw[r] * ke_q[r, j]
-            dv += bw[r] * ke_v[r, j]
-        q_end[j] = q[j] + h * dq
-        v_end[j] = v[j] + h * dv
-        if not (abs(q_end[j]) <= QMAX and abs(v_end[j]) <= QMAX):
-            return False
-    return True
+    return _explicit_sum(q, v, ke_q, ke_v, bw, ns, h, q_end, v_end)
 
 
 @kernel(inline="always")
