@@ -15,7 +15,8 @@ maths library (``sin``/``cos`` of the lever paths and of MuJoCo's kinematics) an
 not change the compiled code, so the parts add up to the whole step.
 
 Needs ``perf`` (``linux-tools``) and permission to use it (``perf_event_paranoid`` <= 2 for one's
-own processes); without it the script says so and exits with status 0.
+own processes); without it the script says so and exits with status 0. A recording that
+fails (no permission, or the walk itself failing) is reported and exits with status 1.
 """
 
 from __future__ import annotations
@@ -161,8 +162,8 @@ def main() -> None:
         if run.returncode != 0 or not windows.exists():
             tail = "\n".join(run.stderr.strip().splitlines()[-5:])
             print(f"walker_perf: perf record failed (exit {run.returncode}); nothing measured\n"
-                  f"{tail}")
-            return
+                  f"{tail}", file=sys.stderr)
+            sys.exit(1)
         w = json.loads(windows.read_text())
         print(f"walker (2006 gains, dt 1 ms, from t = 3 s, no energy meter) and a bare mj_step of "
               f"its body, {args.rounds} x {args.steps} steps each, sampled at 2 kHz by perf")
