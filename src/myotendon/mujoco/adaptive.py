@@ -76,11 +76,11 @@ from numpy.typing import NDArray
 
 from myotendon._jit import kernel
 from myotendon.integrate import implicit_bracket
-from myotendon.mtu import (EQ_OK, L_CE_MIN_NORM, STEP_R_TOL, equilibrium_kernel, solve_balance,
-                           tension, v_ce_explicit)
+from myotendon.mtu import (EQ_OK, L_CE_MIN_NORM, STEP_R_TOL, balance_residual,
+                           equilibrium_kernel, solve_balance, tension, v_ce_explicit)
 from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco into LLVM's symbol table)
 from myotendon.mujoco.stages import DIVERGED, DIVERGED_F_NORM, QMAX, RUNNING
-from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT
+from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT, P_V_MAX
 
 __all__ = ["AE", "AI", "B_HAT_E", "B_HAT_I", "Body", "K_ACCEPTED", "K_EVALS", "K_FAILED",
            "K_NEWTON", "K_REJECTED", "K_ROW", "K_STATUS", "N_K", "N_WORK",
@@ -212,7 +212,7 @@ rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics 
 current excitation segment, next output time, Newton iterations of the fibre stages (balance
 evaluations)."""
 N_K = 9
-N_WORK = 45
+N_WORK = 46
 """Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
@@ -342,6 +342,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     # "ark436": the step's end state of the body (its last stage is not the end state)
     q_end = work[43, :nv]
     v_end = work[44, :nv]
+    # each fibre's 1 - gamma h dv_ce/dl_ce at the step's last stage (the error estimate's filter)
+    damp = work[45, :n]
     # the additive pair of "ark436" / "ark548"
     if scheme == 2:
         ae, ai, bw, cc, ew, gam, ns, expo_hi = AE5, AI5, B5, C5, ERR_5, GAMMA5, 8, 0.2
@@ -394,8 +396,11 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         if h_fixed > 0.0:
             err = 0.0
         elif four:
+            for i in range(n):
+                damp[i] = _fibre_damping(p, i, form, gam * h_try, a_s[i], l_s[i],
+                                         ki_l[ns - 1, i], l_mtu[i])
             err = _scaled_error(h_try, ns, ew, ew, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l,
-                                q_end, v_end, a_s, l_s, y_max, rtol, atol)
+                                q_end, v_end, a_s, l_s, y_max, rtol, atol, damp)
         else:
             err = _error_norm(h_try, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s,
                               y_max, rtol, atol)
@@ -561,12 +566,12 @@ def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, y_ma
     """RMS of the scaled difference between the third-order ARS(4,4,3) step and its embedded
     pair (:func:`_scaled_error` with its weights)."""
     return _scaled_error(h, 5, ERR_E3, ERR_I3, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs,
-                         a_s, l_s, y_max, rtol, atol)
+                         a_s, l_s, y_max, rtol, atol, a_s[:0])
 
 
 @kernel(inline="always")
 def _scaled_error(h, n_stages, w_e, w_i, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, q_new, v_new,
-                  a_new, l_new, y_max, rtol, atol):
+                  a_new, l_new, y_max, rtol, atol, damp):
     """RMS over every component of ``h sum_r w[r] k_r`` (the step minus its embedded pair; ``w_e``
     for the body's rates, ``w_i`` for the muscles') scaled by ``atol + rtol max(|y_old|,
     |y_new|, |y|_max so far)`` (``y_max`` rows: ``q``, ``v``, ``a``, ``l_ce``)."""
@@ -590,6 +595,8 @@ def _scaled_error(h, n_stages, w_e, w_i, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, 
             el += w_i[r] * ki_l[r, i]
         sa = atol[2] + rtol * max(max(abs(a[i]), abs(a_new[i])), y_max[2, i])
         sl = atol[3] + rtol * max(max(abs(l_ce[i]), abs(l_new[i])), y_max[3, i])
+        if damp.shape[0] > 0:
+            el /= damp[i]
         total += (h * ea / sa) ** 2 + (h * el / sl) ** 2
     return (total / (2 * nv + 2 * n)) ** 0.5
 
@@ -633,6 +640,19 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
         for j in range(nv):
             ke_q[s, j] = vs[j]
     return _explicit_sum(q, v, ke_q, ke_v, bw, ns, h, q_end, v_end)
+
+
+@kernel(inline="always")
+def _fibre_damping(p, i, form, hg, a_i, l_i, v_i, l_mtu_i):
+    """``1 - hg lambda`` of muscle ``i``'s fibre at a stage (``lambda = dv_ce/dl_ce`` at fixed
+    ``a`` and ``l_mtu``; at least 1): the force balance ``Phi(l, v) = 0`` at the stage's length
+    ``l_i`` and rate ``v_i``, its derivative along a backward-Euler step of ``hg`` and of
+    ``2 hg`` through the same state giving ``Phi_l + Phi_v / hg`` and ``Phi_l + Phi_v / (2 hg)``."""
+    inv_h = 1.0 / (p[P_V_MAX, i] * p[P_L_OPT, i] * hg)
+    _, d1 = balance_residual(p, i, form, l_mtu_i, a_i, l_i, l_i - hg * v_i, inv_h)
+    _, d2 = balance_residual(p, i, form, l_mtu_i, a_i, l_i, l_i - 2.0 * hg * v_i, 0.5 * inv_h)
+    phi_v = 2.0 * (d1 - d2)
+    return max(1.0, d1 / phi_v) if phi_v < 0.0 else 1.0
 
 
 @kernel(inline="always")
