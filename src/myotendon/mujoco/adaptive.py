@@ -307,7 +307,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     ``SCHEMES[scheme]``.
 
     ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), ``a``,
-    ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` = ``[t, h]`` (time and proposed step).
+    ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` =
+    ``[t, h, rejected]`` (time, proposed step, 1 if the last step tried was rejected).
     Excitation: ``u_rows[s]`` held on ``[t_breaks[s], t_breaks[s + 1])``. A record row is written
     at each output time ``t_out`` (steps end on them) and, with ``record_steps``, after every
     accepted step. ``atol`` per group ``(q, v, a, l_ce)``; ``h_fixed > 0`` takes steps of that
@@ -352,6 +353,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
 
     t = t_h[0]
     h = t_h[1]
+    after_reject = t_h[2] != 0.0
     n_seg = u_rows.shape[0]
     while t < t_end and k[K_STATUS] == RUNNING:
         if k[K_ROW] >= rec_t.shape[0]:
@@ -407,6 +409,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         if err > 1.0:
             k[K_REJECTED] += 1
             h = h_try * max(0.2, 0.9 * err ** (-expo))
+            after_reject = True
             continue
         if four:
             # the rates at the end state (the next step's first stage): the body's last stage
@@ -448,6 +451,10 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         t = stop if clipped else t + h_try
         k[K_ACCEPTED] += 1
         factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
+        if after_reject:
+            # no growth right after a rejection (Hairer, Norsett & Wanner, II.4)
+            factor = min(factor, 1.0)
+        after_reject = False
         # a step cut short by an event or an output keeps the size the error asked for
         h_next = h_try * factor
         h = max(h, h_next) if clipped else h_next
@@ -469,6 +476,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
             k[K_OUT] += 1
     t_h[0] = t
     t_h[1] = h
+    t_h[2] = 1.0 if after_reject else 0.0
 
 
 @kernel(inline="always")
