@@ -206,17 +206,24 @@ ERR_5 = B5 - D5
 SCHEMES = ("ars443", "ark436", "ark548")
 """The methods of :func:`integrate_chunk` (its ``scheme`` argument is the index)."""
 
-K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON = range(9)
+(K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON,
+ K_KINK) = range(10)
 """Indices into the counters of :func:`integrate_chunk`: status, next record row, accepted,
 rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics evaluations,
 current excitation segment, next output time, Newton iterations of the fibre stages (balance
-evaluations)."""
-N_K = 9
+evaluations), steps tried and cut short at a fibre's change of direction."""
+N_K = 10
 N_WORK = 46
 """Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
 """Smallest step [s]: a failed step below it ends the run (diverged)."""
+KINK_CUTS = 4
+"""Most times one step is cut short at a fibre's change of direction (:func:`_kink_fraction`)."""
+KINK_THETA = 1e-3
+"""A change of direction within this fraction of a step's start or end is left inside it."""
+KINK_V_EPS = 1e-6
+"""Fibre rates below this [m/s] count as no direction (a fibre at rest does not cut steps)."""
 
 
 class Body(NamedTuple):
@@ -354,6 +361,9 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     t = t_h[0]
     h = t_h[1]
     after_reject = t_h[2] != 0.0
+    # a fibre's change of direction inside the last step tried: the end of the next try
+    h_kink = 0.0
+    kink_cuts = 0
     n_seg = u_rows.shape[0]
     while t < t_end and k[K_STATUS] == RUNNING:
         if k[K_ROW] >= rec_t.shape[0]:
@@ -375,6 +385,10 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         clipped = t + h_try >= stop - 1e-12 * max(1.0, abs(stop))
         if clipped:
             h_try = stop - t
+        cut = h_kink > 0.0 and h_kink < h_try
+        if cut:
+            h_try = h_kink
+            clipped = False
         four = scheme >= 1
         if four:
             for i in range(n):
@@ -394,6 +408,15 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
                 k[K_STATUS] = DIVERGED
                 break
             continue
+        if four and h_fixed == 0.0 and kink_cuts < KINK_CUTS:
+            theta = _kink_fraction(v_ce, dv_ce, h_try, ki_l, cc, ns)
+            if KINK_THETA < theta < 1.0 - KINK_THETA:
+                # f_V's slope jumps where a fibre turns (v_ce = 0): a step across it is low
+                # order and its error estimate blind to that, so the step ends there instead
+                k[K_KINK] += 1
+                kink_cuts += 1
+                h_kink = theta * h_try
+                continue
         expo = expo_hi if four else 1.0 / 3.0
         if h_fixed > 0.0:
             err = 0.0
@@ -450,14 +473,17 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
             y_max[3, i] = max(y_max[3, i], l_ce[i])
         t = stop if clipped else t + h_try
         k[K_ACCEPTED] += 1
+        h_kink = 0.0
+        kink_cuts = 0
         factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
         if after_reject:
             # no growth right after a rejection (Hairer, Norsett & Wanner, II.4)
             factor = min(factor, 1.0)
         after_reject = False
-        # a step cut short by an event or an output keeps the size the error asked for
+        # a step cut short by an event, an output or a turning fibre keeps the size the error
+        # asked for
         h_next = h_try * factor
-        h = max(h, h_next) if clipped else h_next
+        h = max(h, h_next) if clipped or cut else h_next
         at_out = k[K_OUT] < t_out.shape[0] and abs(t_out[k[K_OUT]] - t) <= 1e-12 * max(1.0, t)
         if record_steps or at_out:
             r = k[K_ROW]
@@ -648,6 +674,30 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
         for j in range(nv):
             ke_q[s, j] = vs[j]
     return _explicit_sum(q, v, ke_q, ke_v, bw, ns, h, q_end, v_end)
+
+
+@kernel(inline="always")
+def _kink_fraction(v0, dv0, h, ki_l, cc, ns):
+    """The earliest fraction of a step of size ``h`` at which a fibre's rate changes sign (1 if
+    none). A fibre moving at the step's start (``|v0| >`` :data:`KINK_V_EPS`) turns inside the
+    step where a stage's rate has the other sign; it turns where its rate, followed from the
+    start with its slope ``dv0`` there, reaches zero (the turning point is approached on one
+    smooth branch of f_V), or, where that slope points away from zero or past the step, where
+    the line from the start to the earliest such stage does."""
+    theta = 1.0
+    for i in range(v0.shape[0]):
+        w = v0[i]
+        if abs(w) <= KINK_V_EPS:
+            continue
+        th = 1.0
+        for r in range(1, ns):
+            kr = ki_l[r, i]
+            if kr * w < 0.0 and abs(kr) > KINK_V_EPS:
+                th = min(th, cc[r] * w / (w - kr))
+        if th < 1.0:
+            tangent = -w / (dv0[i] * h) if dv0[i] * w < 0.0 else 1.0
+            theta = min(theta, tangent if tangent < 1.0 else th)
+    return theta
 
 
 @kernel(inline="always")

@@ -290,7 +290,8 @@ def _result(model, rec, k, t_reached, duration, exc, form, form_name, method, rt
     ok = int(k[ad.K_STATUS]) == RUNNING
     counters = {"steps": int(k[ad.K_ACCEPTED]), "rejected": int(k[ad.K_REJECTED]),
                 "failed": int(k[ad.K_FAILED]), "evaluations": int(k[ad.K_EVALS]),
-                "newton_iterations": int(k[ad.K_NEWTON]), "clamped_excitations": 0}
+                "newton_iterations": int(k[ad.K_NEWTON]), "kink_cuts": int(k[ad.K_KINK]),
+                "clamped_excitations": 0}
     message = (f"reached t = {duration:g} s in {counters['steps']} steps ({counters['rejected']} "
                f"rejected, {counters['failed']} failed)" if ok else
                f"diverged at t = {t_reached:.6g} s: a stage's state or tension stayed "
