@@ -244,3 +244,52 @@ def test_mujoco_timer_is_back_after_a_run(mass):
     before = _capi._MJCB_TIME.value
     mass.simulate(0.05, square, method="ars443", rtol=1e-6, atol=1e-8)
     assert _capi._MJCB_TIME.value == before
+
+
+@pytest.mark.parametrize("method", ["ark436", "ark548"])
+def test_high_order_steps_end_where_a_fibre_turns(mass, method):
+    # f_V's slope jumps at v_ce = 0: a step of the fourth- or fifth-order pair across a turn is
+    # cut to end there, so every step over which the fibre rate changes sign starts at the turn
+    from myotendon.mujoco import adaptive as ad
+
+    res = mass.simulate(1.0, square, method=method, rtol=1e-8, atol=1e-10)
+    assert res.success and res.counters["kink_cuts"] > 0
+    v = res.muscles.v_ce[:, 0]
+    # sign changes into a clear motion the other way (a fibre at rest cuts no step)
+    turns = np.flatnonzero((v[1:] * v[:-1] <= 0) & (np.abs(v[1:]) > 100 * ad.KINK_V_EPS))
+    assert turns.size >= 6, res.t[turns]  # the square wave turns the fibre 6-8 times a second
+    start = np.abs(v[turns])
+    assert np.all((start <= ad.KINK_V_EPS) | (start < 0.01 * np.abs(v[turns + 1]))), (
+        res.t[turns], v[turns], v[turns + 1])
+
+
+@pytest.mark.parametrize("method", ["ark436", "ark548"])
+def test_square_wave_error_stays_within_the_tolerance(mass, method):
+    # the square wave turns the fibre 8 times a second; without the cut steps there the
+    # fifth-order pair ended 4.4e-7 m off at rtol = 1e-7, the fourth-order one 1.9e-7 m
+    grid = np.arange(0, 101) * 0.01
+    ref = coupled_reference(mass, 1.0, square, t_eval=grid)
+    res = mass.simulate(1.0, square, method=method, rtol=1e-7, atol=1e-9, t_eval=grid)
+    err = np.max(np.abs(res.qpos[:, 0] - ref.qpos[:, 0]))
+    assert err < 1.5e-7, err
+
+
+def test_fibre_error_filter_is_one_minus_gamma_h_times_the_fibre_eigenvalue(mass):
+    # the filter of the fibre's error estimate, 1 - hg dv_ce/dl_ce, against a central
+    # difference of the explicit force-velocity relation at a lengthening, weakly active state
+    from myotendon.mtu import formulation_code, v_ce_explicit
+    from myotendon.mujoco import adaptive as ad
+
+    p = mass.muscles.packed
+    form = formulation_code("gh2010")
+    res = mass.simulate(0.35, square, method="ark548", rtol=1e-8, atol=1e-10, t_eval=[0.35])
+    a, l_ce, l_mtu = res.muscles.a[-1, 0], res.muscles.l_ce[-1, 0], res.muscles.l_mtu[-1, 0]
+    v = v_ce_explicit(p, 0, form, a, l_mtu, l_ce)
+    assert v > 0.1 and a < 0.1  # a stiff phase: lengthening at low activation
+    d = 1e-9
+    lam = (v_ce_explicit(p, 0, form, a, l_mtu, l_ce + d)
+           - v_ce_explicit(p, 0, form, a, l_mtu, l_ce - d)) / (2 * d)
+    assert lam < -1e3
+    for hg in (1e-5, 1e-4, 1e-3):
+        assert ad._fibre_damping(p, 0, form, hg, a, l_ce, v, l_mtu) == pytest.approx(
+            1.0 - hg * lam, rel=1e-5)
