@@ -33,7 +33,8 @@ rates at the step's two ends) and a combination of the implicit stages with ``R(
 (:data:`B_HAT_I`), so a very stiff fibre does not inflate the estimate. The error norm is the
 root mean square of ``err_j / (atol_j + rtol max(|y_j|, |y_j'|))`` over every component, with
 ``atol`` per group (joint positions, joint velocities, activations, fibre lengths), and the step
-grows or shrinks by ``0.9 err^(-1/3)`` within [0.2, 5]. A step whose state or tension is not
+grows or shrinks by ``0.9 err^(-1/3)`` within [0.2, 5] (no growth right after a rejected
+step). A step whose state or tension is not
 finite, or whose tension passes :data:`~myotendon.mujoco.stages.DIVERGED_F_NORM` ``F_max``, is
 a *failed* step: retried at a quarter of its size (counted apart from error-test rejections).
 
@@ -54,6 +55,18 @@ singular at ``a = 0`` with a short fibre, so a step that starts with any muscle 
 :data:`A_MIN_ARK` is an ARS(4,4,3) step instead (error exponent 1/3 there, 1/4 otherwise);
 both are one-step methods, so they mix freely. Implicit stages are the same backward-Euler
 balance solves with step ``h/4``.
+
+Its embedded solution is not L-stable (``R(inf) = -0.15``; ``0.2`` for ``"ark548"``), so a stiff
+fibre's error estimate is filtered as in Hairer & Wanner (Solving ODEs II, §IV.8): each fibre's
+part is divided by ``1 - gamma h lambda`` (at least 1), ``lambda = dv_ce/dl_ce`` at the last
+stage (:func:`_fibre_damping`, from the force balance's derivatives).
+
+Turning fibres: ``f_V``'s slope jumps at ``v_ce = 0`` (docs/model.md §2), so a step across a
+fibre's turn is of low order, and its error estimate does not see it. A step in which a
+fibre's stage rate has the other sign than at the start is therefore tried again, ending
+where that fibre turns (:func:`_kink_fraction`: Newton from the start on the branch it
+approaches), up to :data:`KINK_CUTS` times; the next step starts at the turn
+(``counters["kink_cuts"]``).
 
 Method ``"ark548"``
 -------------------
@@ -220,6 +233,13 @@ H_MIN = 1e-12
 """Smallest step [s]: a failed step below it ends the run (diverged)."""
 KINK_CUTS = 4
 """Most times one step is cut short at a fibre's change of direction (:func:`_kink_fraction`)."""
+KINK_RUN = 3
+"""Most accepted steps in a row that end at a turn: a fibre coming to rest (its rate touching
+zero, not crossing it) or hovering about zero would otherwise cut every step."""
+KINK_ERR = 1e-2
+"""A turn cuts the step only where ``KINK_ERR h max|k_r - v0|`` (a bound on the error of the
+step across it, the rate's change over the step times ``h``) exceeds the fibre's error scale
+``atol + rtol |l_ce|_max``: at loose tolerances a turn is left inside the step."""
 KINK_THETA = 1e-3
 """A change of direction within this fraction of a step's start or end is left inside it."""
 KINK_V_EPS = 1e-6
@@ -315,7 +335,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
 
     ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), ``a``,
     ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` =
-    ``[t, h, rejected]`` (time, proposed step, 1 if the last step tried was rejected).
+    ``[t, h, rejected, turns]`` (time, proposed step, 1 if the last step tried was rejected, the
+    accepted steps in a row that ended at a fibre's turn).
     Excitation: ``u_rows[s]`` held on ``[t_breaks[s], t_breaks[s + 1])``. A record row is written
     at each output time ``t_out`` (steps end on them) and, with ``record_steps``, after every
     accepted step. ``atol`` per group ``(q, v, a, l_ce)``; ``h_fixed > 0`` takes steps of that
@@ -364,6 +385,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     # a fibre's change of direction inside the last step tried: the end of the next try
     h_kink = 0.0
     kink_cuts = 0
+    kink_run = int(t_h[3])
     n_seg = u_rows.shape[0]
     while t < t_end and k[K_STATUS] == RUNNING:
         if k[K_ROW] >= rec_t.shape[0]:
@@ -408,9 +430,13 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
                 k[K_STATUS] = DIVERGED
                 break
             continue
-        if four and h_fixed == 0.0 and kink_cuts < KINK_CUTS:
-            theta = _kink_fraction(v_ce, dv_ce, h_try, ki_l, cc, ns)
-            if KINK_THETA < theta < 1.0 - KINK_THETA:
+        turned = False
+        if four and h_fixed == 0.0:
+            theta = _kink_fraction(v_ce, dv_ce, h_try, ki_l, cc, ns, l_ce, y_max[3], atol[3],
+                                   rtol)
+            turned = theta < 1.0
+            if (KINK_THETA < theta < 1.0 - KINK_THETA and kink_cuts < KINK_CUTS
+                    and kink_run < KINK_RUN):
                 # f_V's slope jumps where a fibre turns (v_ce = 0): a step across it is low
                 # order and its error estimate blind to that, so the step ends there instead
                 k[K_KINK] += 1
@@ -475,6 +501,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         k[K_ACCEPTED] += 1
         h_kink = 0.0
         kink_cuts = 0
+        # a run of steps ending at turns lasts until a step without one
+        kink_run = kink_run + 1 if cut else (kink_run if turned else 0)
         factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
         if after_reject:
             # no growth right after a rejection (Hairer, Norsett & Wanner, II.4)
@@ -503,6 +531,7 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     t_h[0] = t
     t_h[1] = h
     t_h[2] = 1.0 if after_reject else 0.0
+    t_h[3] = kink_run
 
 
 @kernel(inline="always")
@@ -677,11 +706,12 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
 
 
 @kernel(inline="always")
-def _kink_fraction(v0, dv0, h, ki_l, cc, ns):
+def _kink_fraction(v0, dv0, h, ki_l, cc, ns, l_ce, l_max, atol_l, rtol):
     """The earliest fraction of a step of size ``h`` at which a fibre's rate changes sign (1 if
     none). A fibre moving at the step's start (``|v0| >`` :data:`KINK_V_EPS`) turns inside the
-    step where a stage's rate has the other sign; it turns where its rate, followed from the
-    start with its slope ``dv0`` there, reaches zero (the turning point is approached on one
+    step where a stage's rate has the other sign, if the turn can matter (:data:`KINK_ERR`,
+    with ``l_max`` the largest fibre lengths so far). It turns where its rate, followed from
+    the start with its slope ``dv0`` there, reaches zero (the turning point is approached on one
     smooth branch of f_V), or, where that slope points away from zero or past the step, where
     the line from the start to the earliest such stage does."""
     theta = 1.0
@@ -690,11 +720,14 @@ def _kink_fraction(v0, dv0, h, ki_l, cc, ns):
         if abs(w) <= KINK_V_EPS:
             continue
         th = 1.0
+        change = 0.0
         for r in range(1, ns):
             kr = ki_l[r, i]
+            change = max(change, abs(kr - w))
             if kr * w < 0.0 and abs(kr) > KINK_V_EPS:
                 th = min(th, cc[r] * w / (w - kr))
-        if th < 1.0:
+        scale = atol_l + rtol * max(l_ce[i], l_max[i])
+        if th < 1.0 and KINK_ERR * h * change > scale:
             tangent = -w / (dv0[i] * h) if dv0[i] * w < 0.0 else 1.0
             theta = min(theta, tangent if tangent < 1.0 else th)
     return theta

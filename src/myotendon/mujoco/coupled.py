@@ -227,7 +227,7 @@ def simulate_coupled(model: Any, duration: float, excitation: Any, dt: float | N
     rec.append0(0.0, q, v, a, l_ce, np.zeros(n), l_mtu0, exc.rows[0])
     k = np.zeros(ad.N_K, dtype=np.int64)
     k[ad.K_ROW] = 1
-    t_h = np.array([0.0, min(1e-4, duration) if h_fixed == 0 else h_fixed, 0.0])
+    t_h = np.array([0.0, min(1e-4, duration) if h_fixed == 0 else h_fixed, 0.0, 0.0])
     work = np.zeros((ad.N_WORK, width))
     # MuJoCo's profiling timer off while the method runs: it would read the clock twice per
     # stage of every evaluation, and the method never reads mjData.timer (_capi.timer_off)
