@@ -293,3 +293,16 @@ def test_fibre_error_filter_is_one_minus_gamma_h_times_the_fibre_eigenvalue(mass
     for hg in (1e-5, 1e-4, 1e-3):
         assert ad._fibre_damping(p, 0, form, hg, a, l_ce, v, l_mtu) == pytest.approx(
             1.0 - hg * lam, rel=1e-5)
+
+
+def test_a_fibre_coming_to_rest_does_not_stall_the_steps(arm):
+    # random excitations (at least 0.05, so the high-order steps run); near t = 0.3 s a fibre
+    # slows to rest, its rate touching zero without crossing: cutting every step there at the
+    # "turn" took a million steps (two million cuts) here
+    rng = np.random.default_rng(0)
+    rows = rng.uniform(0.0, 1.0, (20, arm.n_muscles))
+    rows[rng.uniform(size=rows.shape) < 0.4] = 0.0
+    table = np.repeat(np.maximum(rows, 0.05), 100, axis=0)
+    res = arm.simulate(0.6, table, method="ark548", rtol=1e-10, atol=1e-12, t_eval=[0.6])
+    assert res.success
+    assert res.counters["steps"] < 5000 and res.counters["kink_cuts"] < 100, res.counters
