@@ -17,7 +17,8 @@ by opensim_scene.py): Runge-Kutta-Merson, -Feldberg,
 and RungeKutta3 at accuracy 1e-2 ... 1e-9. Time: the whole call per simulated second (ours:
 simulate() including its set-up; OpenSim: Manager.integrate), as CPU time of the calling thread
 (time.thread_time; both engines integrate on that one thread), the fastest of --repeats runs
-(while their wall total stays under 5 s, OpenSim's 10 s); wall time is recorded too
+(while their wall total stays under 5 s, OpenSim's 10 s; ours in rounds over all our points of
+a scene, so that a spell of load does not cover all of a point's runs); wall time is recorded too
 (--clock wall compares it). The machine is shared and its load swings: wall time there runs
 2-5x the CPU time, unevenly between the two engines' processes, so CPU time is the default.
 An integrator's sweep stops once its error is below a tenth of the smallest level.
@@ -124,42 +125,49 @@ def _cheapest(fronts: list[list[tuple[float, float]]], level: float) -> float:
 
 def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
               end_only: bool = False) -> dict:
+    """Our points of one scene and size, in rounds: each round runs every point once, so a
+    point's repeats are spread over the whole sweep and a spell of load on the shared machine
+    does not cover them all; a point is left out of later rounds once its runs add up to 5 s
+    of wall time. Times are each point's fastest run."""
     grid = (np.array([DURATION]) if end_only
             else np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE)
     exc = timed_excitation(scene, n)
-    out: dict = {method: [] for method in OURS_METHODS}
-    out["implicit"] = []
-    rtols = OURS_RTOL[::2] if quick else OURS_RTOL
-    for method in OURS_METHODS:
-        for rtol in rtols:
-            walls, cpus, err, cnt = [], [], float("nan"), {}
-            while len(walls) < repeats and sum(walls) < 5.0:
-                t0, c0 = time.perf_counter(), time.thread_time()
-                res = model.simulate(DURATION, exc, method=method, rtol=rtol, atol=rtol / 100,
-                                     t_eval=grid)
-                cpus.append(time.thread_time() - c0)
-                walls.append(time.perf_counter() - t0)
-                err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
-                            else np.max(np.abs(res.qpos[:, 0] - ref_q)))
-                cnt = res.counters
-            out[method].append({"rtol": rtol, "err_m": err, "wall_per_sim_s": float(
-                np.min(walls)) / DURATION, "cpu_per_sim_s": float(np.min(cpus)) / DURATION,
-                "counters": cnt})
-    for dt in (FIXED_DT[::2] if quick else FIXED_DT):
-        every = round((DURATION if end_only else SAMPLE) / dt)
-        table = timed_excitation(scene, n, dt)
-        walls, cpus = [], []
-        while len(walls) < repeats and sum(walls) < 5.0:
+    points = [(method, {"rtol": rtol}) for method in OURS_METHODS
+              for rtol in (OURS_RTOL[::2] if quick else OURS_RTOL)]
+    points += [("implicit", {"dt": dt}) for dt in (FIXED_DT[::2] if quick else FIXED_DT)]
+    tables = {dt: timed_excitation(scene, n, dt) for dt in FIXED_DT}
+    walls: list[list[float]] = [[] for _ in points]
+    cpus: list[list[float]] = [[] for _ in points]
+    results: list = [None] * len(points)
+    for _ in range(repeats):
+        for j, (method, key) in enumerate(points):
+            if walls[j] and sum(walls[j]) >= 5.0:
+                continue
             t0, c0 = time.perf_counter(), time.thread_time()
-            res = model.simulate(DURATION, table, dt=dt, every=every, moment_arms=False)
-            cpus.append(time.thread_time() - c0)
-            walls.append(time.perf_counter() - t0)
-        on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
-        err = float(abs(res.qpos[-1, 0] - ref_q[-1]) if end_only
-                    else np.max(np.abs(res.qpos[on_grid, 0] - ref_q)))
-        out["implicit"].append({"dt": dt, "err_m": err,
-                                "wall_per_sim_s": float(np.min(walls)) / DURATION,
-                                "cpu_per_sim_s": float(np.min(cpus)) / DURATION})
+            if method == "implicit":
+                every = round((DURATION if end_only else SAMPLE) / key["dt"])
+                res = model.simulate(DURATION, tables[key["dt"]], dt=key["dt"], every=every,
+                                     moment_arms=False)
+            else:
+                res = model.simulate(DURATION, exc, method=method, rtol=key["rtol"],
+                                     atol=key["rtol"] / 100, t_eval=grid)
+            cpus[j].append(time.thread_time() - c0)
+            walls[j].append(time.perf_counter() - t0)
+            results[j] = res
+    out: dict = {method: [] for method in (*OURS_METHODS, "implicit")}
+    for j, (method, key) in enumerate(points):
+        res = results[j]
+        if method == "implicit":
+            on_grid = np.isin(np.round(res.t / SAMPLE, 9), np.round(grid / SAMPLE, 9))
+            q = res.qpos[on_grid, 0]
+        else:
+            q = res.qpos[:, 0]
+        err = float(abs(q[-1] - ref_q[-1]) if end_only else np.max(np.abs(q - ref_q)))
+        point = {**key, "err_m": err, "wall_per_sim_s": float(np.min(walls[j])) / DURATION,
+                 "cpu_per_sim_s": float(np.min(cpus[j])) / DURATION}
+        if method != "implicit":
+            point["counters"] = res.counters
+        out[method].append(point)
     return out
 
 
