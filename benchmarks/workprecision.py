@@ -45,6 +45,7 @@ workprecision_end_opensim.json.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import platform
 import sys
@@ -143,6 +144,7 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
         for j, (method, key) in enumerate(points):
             if walls[j] and sum(walls[j]) >= 5.0:
                 continue
+            gc.collect()  # not inside the clock: the last point's garbage (the fixed-step runs')
             t0, c0 = time.perf_counter(), time.thread_time()
             if method == "implicit":
                 every = round((DURATION if end_only else SAMPLE) / key["dt"])
