@@ -126,10 +126,12 @@ def _cheapest(fronts: list[list[tuple[float, float]]], level: float) -> float:
 
 def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
               end_only: bool = False) -> dict:
-    """Our points of one scene and size, in rounds: each round runs every point once, so a
+    """Our points of one scene and size, in rounds: each round times every point once, so a
     point's repeats are spread over the whole sweep and a spell of load on the shared machine
     does not cover them all; a point is left out of later rounds once its runs add up to 5 s
-    of wall time. Times are each point's fastest run."""
+    of wall time. A point whose runs are short (under 50 ms) runs once untimed just before,
+    so it is timed warm, as a point repeated back to back is. Times are each point's fastest
+    run."""
     grid = (np.array([DURATION]) if end_only
             else np.arange(0, round(DURATION / SAMPLE) + 1) * SAMPLE)
     exc = timed_excitation(scene, n)
@@ -140,22 +142,34 @@ def ours_runs(model, scene: str, n: int, ref_q, repeats: int, quick: bool,
     walls: list[list[float]] = [[] for _ in points]
     cpus: list[list[float]] = [[] for _ in points]
     results: list = [None] * len(points)
-    for _ in range(repeats):
-        for j, (method, key) in enumerate(points):
-            if walls[j] and sum(walls[j]) >= 5.0:
-                continue
-            gc.collect()  # not inside the clock: the last point's garbage (the fixed-step runs')
-            t0, c0 = time.perf_counter(), time.thread_time()
-            if method == "implicit":
-                every = round((DURATION if end_only else SAMPLE) / key["dt"])
-                res = model.simulate(DURATION, tables[key["dt"]], dt=key["dt"], every=every,
-                                     moment_arms=False)
-            else:
-                res = model.simulate(DURATION, exc, method=method, rtol=key["rtol"],
-                                     atol=key["rtol"] / 100, t_eval=grid)
-            cpus[j].append(time.thread_time() - c0)
-            walls[j].append(time.perf_counter() - t0)
-            results[j] = res
+    def run(method, key):
+        if method == "implicit":
+            every = round((DURATION if end_only else SAMPLE) / key["dt"])
+            return model.simulate(DURATION, tables[key["dt"]], dt=key["dt"], every=every,
+                                  moment_arms=False)
+        return model.simulate(DURATION, exc, method=method, rtol=key["rtol"],
+                              atol=key["rtol"] / 100, t_eval=grid)
+
+    # no garbage collection inside a timed run (the fixed-step runs leave much of it)
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for j, (method, key) in enumerate(points):
+                if walls[j] and sum(walls[j]) >= 5.0:
+                    continue
+                if not walls[j] or min(walls[j]) < 0.05:
+                    # a short run is timed warm (its data in cache) like the runs of a point
+                    # repeated back to back, not after another point's long run
+                    run(method, key)
+                t0, c0 = time.perf_counter(), time.thread_time()
+                res = run(method, key)
+                cpus[j].append(time.thread_time() - c0)
+                walls[j].append(time.perf_counter() - t0)
+                results[j] = res
+            gc.collect()
+    finally:
+        gc.enable()
     out: dict = {method: [] for method in (*OURS_METHODS, "implicit")}
     for j, (method, key) in enumerate(points):
         res = results[j]

@@ -66,7 +66,8 @@ fibre's turn is of low order, and its error estimate does not see it. A step in 
 fibre's stage rate has the other sign than at the start is therefore tried again, ending
 where that fibre turns (:func:`_kink_fraction`: Newton from the start on the branch it
 approaches), up to :data:`KINK_CUTS` times; the next step starts at the turn
-(``counters["kink_cuts"]``).
+(``counters["kink_cuts"]``). Only turns that can matter at the tolerance cut steps
+(:data:`KINK_ERR`), and at most :data:`KINK_RUN` accepted steps in a row end at one.
 
 Method ``"ark548"``
 -------------------
