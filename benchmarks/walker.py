@@ -13,7 +13,8 @@ shared; the whole-step times are the thread's CPU time, ``time.thread_time``):
   package leaves it, so how ``mujoco.mj_step`` runs from Python); ratios are to the first;
 - the walker's whole compiled step over ``--steps`` steps of real walking (from one state of a
   walk each round), without and with the energy meter (Wang 2012): the cost of metering; and
-  with the ground's solve of an earlier commit (``--before``, default the dense ``nv x nv``
+  stepping MuJoCo by its whole ``mj_step1``/``mj_step2`` instead of the lean pipeline
+  (``pipeline="mujoco"``, the same bits); and with the ground's solve of an earlier commit (``--before``, default the dense ``nv x nv``
   solve of ``b7b93dd``), loaded from git beside this one: before and after in one run; and with
   MuJoCo's timer left on, as the loop ran before it unset it; and the same loop compiled with
   Numba's reference counting (as it was before ``run_steps`` dropped it), in this process;
@@ -52,8 +53,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from myotendon._jit import FASTMATH, kernel  # noqa: E402
 from myotendon.integrate import step_muscles  # noqa: E402
-from myotendon.mujoco._capi import mj_step1, mj_step2, timer_off  # noqa: E402
-from myotendon.mujoco.loop import engine_failure, mj_step_n, run_steps  # noqa: E402
+from myotendon.mujoco._capi import timer_off  # noqa: E402
+from myotendon.mujoco.loop import (  # noqa: E402
+    engine_dynamics,
+    engine_failure,
+    engine_positions,
+    mj_step_n,
+    run_steps,
+)
 from myotendon.mujoco.stages import (  # noqa: E402
     C_CLAMPED,
     C_STEP,
@@ -71,9 +78,9 @@ llvm.load_library_permanently(ctypes.util.find_library("c"))
 _clock_gettime = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.uintp))
 _MONOTONIC = 1
 
-STAGES = ("mj_step1", "checks + termination", "reflex law", "energy meter", "lever paths",
-          "14 muscles (implicit step)", "tensions -> torques", "ground + limits (implicit)",
-          "mj_step2")
+STAGES = ("MuJoCo: positions, velocities", "checks + termination", "reflex law",
+          "energy meter", "lever paths", "14 muscles (implicit step)", "tensions -> torques",
+          "ground + limits (implicit)", "MuJoCo: accelerations, Euler")
 
 
 @kernel(inline="always")
@@ -100,7 +107,7 @@ def _profiled_steps(engine, paths, muscles, state, ctrl, forces, term, counters,
     for _ in range(n_steps):
         k = counters[C_STEP]
         t0 = _now(ts)
-        mj_step1(engine.m_ptr, engine.d_ptr)
+        engine_positions(engine)
         t1 = _now(ts)
         status, info = engine_failure(engine)
         cond = check_termination(term, engine, k)
@@ -124,7 +131,7 @@ def _profiled_steps(engine, paths, muscles, state, ctrl, forces, term, counters,
         t7 = _now(ts)
         apply_forces(forces, engine, k)
         t8 = _now(ts)
-        mj_step2(engine.m_ptr, engine.d_ptr)
+        engine_dynamics(engine, dt)
         t9 = _now(ts)
         counters[C_STEP] = k + 1
         acc[0] += t1 - t0
@@ -172,8 +179,8 @@ def _with_ground(sim, module):
     return sim
 
 
-def _walking(energy, dt=0.001, seconds=3.0, ground=None):
-    sim = walker_simulator(dt=dt, energy=energy)
+def _walking(energy, dt=0.001, seconds=3.0, ground=None, pipeline=None):
+    sim = walker_simulator(dt=dt, energy=energy, pipeline=pipeline)
     if ground is not None:
         # the same start: reset again after the ground changed (its userdata is zero at reset)
         from myotendon.control.gh2010 import GH2010Reflex
@@ -199,7 +206,8 @@ class Bench:
 
     def __init__(self, n: int, before: str):
         self.n = n
-        self.sims = {"plain": _walking(None), "metered": _walking("wang2012")}
+        self.sims = {"plain": _walking(None), "metered": _walking("wang2012"),
+                     "full": _walking(None, pipeline="mujoco")}
         if before != "none":
             self.sims["before"] = _walking(None, ground=_ground_module(before))
         self.snaps = {k: s.snapshot() for k, s in self.sims.items()}
@@ -257,14 +265,14 @@ def main() -> None:
                     help="commit whose ground solve to compare ('none': skip it)")
     args = ap.parse_args()
     b = Bench(args.steps, args.before)
-    kinds = [w for w in ("plain", "metered", "before") if w in b.sims]
+    kinds = [w for w in ("plain", "metered", "full", "before") if w in b.sims]
     # compile and warm up everything first
     for w in kinds:
         b.walker(w)
         b.profiled(w)
     b.bare(), b.walker("plain", counted=True), _timer_cost(b.ts, 100)
-    best = {k: np.inf for k in ("bare", "bare_timer", "plain", "metered", "before", "timer",
-                                "counted", "as_before")}
+    best = {k: np.inf for k in ("bare", "bare_timer", "plain", "metered", "full", "before",
+                                "timer", "counted", "as_before")}
     stages = {w: np.full(len(STAGES), np.inf) for w in kinds}
     timer = np.inf
     for _ in range(args.repeat):
@@ -293,19 +301,20 @@ def main() -> None:
     row("walker, whole step, loop with reference counting (before)", best["counted"])
     if "before" in b.sims:
         row(f"walker, whole step, ground solve of {args.before} (before)", best["before"])
+    row("walker, whole step, MuJoCo's whole mj_step1/mj_step2 (before)", best["full"])
     row("walker, whole step (compiled loop, no energy meter)", best["plain"])
     row("walker, whole step, Wang 2012 metered in the loop", best["metered"])
     print(f"\nmetering energy costs {100 * (best['metered'] / best['plain'] - 1):+.1f} % of the "
           f"walker's step (target <= 10 %)")
     print(f"\nwhere the time goes (the same steps with {len(STAGES) + 1} timestamps per step; "
           f"one costs {timer * 1e9:.0f} ns, subtracted):")
-    print(f"{'':44s} {'before':>8s} {'after':>8s} {'x mj_step':>9s} {'metered':>8s}  (us/step)")
+    print(f"{'':44s} {'mj_step':>8s} {'lean':>8s} {'x mj_step':>9s} {'metered':>8s}  (us/step)")
+    print(f"{'':44s} {'1 and 2':>8s}")
     net = {w: np.maximum(v - timer, 0.0) for w, v in stages.items()}
-    net.setdefault("before", np.full(len(STAGES), np.nan))
     for j, name in enumerate(STAGES):
-        print(f"{'  ' + name:44s} {net['before'][j] * 1e6:8.3f} {net['plain'][j] * 1e6:8.3f} "
+        print(f"{'  ' + name:44s} {net['full'][j] * 1e6:8.3f} {net['plain'][j] * 1e6:8.3f} "
               f"{net['plain'][j] / t_bare:9.2f} {net['metered'][j] * 1e6:8.3f}")
-    print(f"{'  sum of the stages':44s} {net['before'].sum() * 1e6:8.3f} "
+    print(f"{'  sum of the stages':44s} {net['full'].sum() * 1e6:8.3f} "
           f"{net['plain'].sum() * 1e6:8.3f} {net['plain'].sum() / t_bare:9.2f} "
           f"{net['metered'].sum() * 1e6:8.3f}")
     print(f"\nwalker: {best['plain'] / 1e-3:.4f} s wall per simulated second, "

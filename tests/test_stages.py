@@ -31,6 +31,38 @@ def _square(t):
     return np.full(7, 0.05 + 0.6 * (np.floor(t / 0.05) % 2))
 
 
+# --- the lean pipeline --------------------------------------------------------------------------
+
+
+def test_the_lean_pipeline_says_why_a_model_cannot_take_it(mass, arm):
+    with pytest.raises(ParameterError, match="pipeline") as e:
+        mass.simulator(pipeline="fast")
+    assert "'fast'" in str(e.value) and "lean" in str(e.value)
+    with pytest.raises(ParameterError, match="it has 1 actuators; it has 1 tendons"):
+        mass.simulator(pipeline="lean")
+    limits = SoftLimits(*(np.zeros(1, dtype=np.int64) for _ in range(2)),
+                        *(np.array([v]) for v in (-1.0, 1.0, 10.0, 1.0, 0.0)))
+    with pytest.raises(ParameterError, match="SoftLimits, which needs MuJoCo's whole step"):
+        arm.simulator(forces=limits, pipeline="lean")
+
+
+def test_lean_reasons_name_each_stage_a_model_needs():
+    from myotendon.mujoco.loop import lean_reasons
+    import mujoco
+
+    xml = ('<mujoco><option integrator="RK4" density="1"><flag contact="disable" '
+           'constraint="disable" energy="enable"/></option><worldbody><body>'
+           '<joint type="hinge" damping="1" stiffness="2"/><geom size="0.1"/></body>'
+           '</worldbody></mujoco>')
+    reasons = lean_reasons(mujoco.MjModel.from_xml_string(xml))
+    assert reasons == ["integrator is mjINT_RK4, not mjINT_EULER",
+                       "it has joint damping (dof_damping)", "it has joint stiffness (jnt_stiffness)",
+                       "it has fluid forces (option density or viscosity)", "mjENBL_ENERGY is enabled"]
+    fine = xml.replace('integrator="RK4" density="1"', "").replace(' energy="enable"', "")
+    assert lean_reasons(mujoco.MjModel.from_xml_string(
+        fine.replace(' damping="1" stiffness="2"', ""))) == []
+
+
 # --- status -----------------------------------------------------------------------------------
 
 

@@ -394,3 +394,32 @@ def test_walk_cli_writes_the_tables_and_figures(tmp_path):
     assert r.exit_code == 2 and "FORCE,START,DURATION" in r.output
     r = CliRunner().invoke(main, ["walk", "--gains", "2007"])
     assert r.exit_code == 1 and "neither a shipped set" in r.output
+
+
+# --- the lean pipeline --------------------------------------------------------------------------
+
+
+def test_the_lean_pipeline_steps_the_walker_as_mujocos_whole_step_bit_for_bit():
+    # Geyer's ground, a push: every force is a generalized force, so the lean pipeline leaves
+    # out only stages with nothing to do, and must round as mj_step1/mj_step2 do
+    def state(pipeline, loop, n):
+        sim = walker_simulator("tuned", pipeline=pipeline, loop=loop, energy=None,
+                               pushes=[(150.0, 0.1, 0.1)])
+        assert sim.engine.lean == (pipeline == "lean")
+        assert sim.step(n) == 0
+        return np.concatenate([sim.d.qpos, sim.d.qvel, sim.d.qacc, sim.d.userdata,
+                               sim.state.a, sim.state.l_ce, [sim.d.time]])
+
+    np.testing.assert_array_equal(state("lean", "compiled", 1000), state("mujoco", "compiled", 1000))
+    np.testing.assert_array_equal(state("lean", "python", 250), state("lean", "compiled", 250))
+    assert walker_simulator(energy=None).pipeline == "lean"
+    assert walker_simulator(ground="mujoco", energy=None).pipeline == "mujoco"
+
+
+def test_the_lean_pipeline_refuses_what_it_would_not_apply():
+    sim = walker_simulator(energy=None)
+    sim.d.xfrc_applied[1, 0] = 10.0
+    with pytest.raises(ParameterError, match="xfrc_applied"):
+        sim.step(1)
+    sim.d.xfrc_applied[:] = 0.0
+    assert sim.step(1) == 0

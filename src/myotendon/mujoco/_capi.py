@@ -49,8 +49,9 @@ import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["LIBRARY", "mj_fullM", "mj_jacSite", "mj_solveM", "mj_solveM2", "mj_step", "mj_step1",
-           "mj_step2", "timer_off"]
+__all__ = ["LIBRARY", "mj_comPos", "mj_comVel", "mj_factorM", "mj_fullM", "mj_integratePos",
+           "mj_jacSite", "mj_kinematics", "mj_makeM", "mj_rne", "mj_solveM", "mj_solveM2", "mj_step",
+           "mj_step1", "mj_step2", "mju_addToScl", "mju_sub", "timer_off"]
 
 
 def _library() -> Path:
@@ -76,6 +77,38 @@ mj_step1 = types.ExternalFunction("mj_step1", _SIG)
 """``void mj_step1(const mjModel* m, mjData* d)``: position and velocity stages (before ctrl)."""
 mj_step2 = types.ExternalFunction("mj_step2", _SIG)
 """``void mj_step2(const mjModel* m, mjData* d)``: actuation, acceleration and integration."""
+
+# the stages of mj_step1 that a model without actuators, tendons, sensors, passive forces and
+# constraints needs (myotendon.mujoco.loop's lean pipeline)
+mj_kinematics = types.ExternalFunction("mj_kinematics", _SIG)
+"""``void mj_kinematics(const mjModel* m, mjData* d)``: body, geom and site poses."""
+mj_comPos = types.ExternalFunction("mj_comPos", _SIG)
+"""``void mj_comPos(const mjModel* m, mjData* d)``: centre-of-mass frames, motion axes."""
+mj_makeM = types.ExternalFunction("mj_makeM", _SIG)
+"""``void mj_makeM(const mjModel* m, mjData* d)``: the inertia matrix (composite rigid bodies)."""
+mj_factorM = types.ExternalFunction("mj_factorM", _SIG)
+"""``void mj_factorM(const mjModel* m, mjData* d)``: its tree-sparse ``L'DL`` factor."""
+mj_comVel = types.ExternalFunction("mj_comVel", _SIG)
+"""``void mj_comVel(const mjModel* m, mjData* d)``: centre-of-mass velocities."""
+mj_rne = types.ExternalFunction("mj_rne",
+                                types.void(types.uintp, types.uintp, types.int32, types.uintp))
+"""``void mj_rne(const mjModel* m, mjData* d, int flg_acc, mjtNum* result)``: recursive
+Newton-Euler; with ``flg_acc = 0`` the bias force (Coriolis, centrifugal, gravity) into
+``result``."""
+mj_integratePos = types.ExternalFunction(
+    "mj_integratePos", types.void(types.uintp, types.uintp, types.uintp, types.float64))
+"""``void mj_integratePos(const mjModel* m, mjtNum* qpos, const mjtNum* qvel, mjtNum dt)``:
+``qpos`` advanced by ``qvel`` over ``dt`` (quaternions on their manifold)."""
+
+mju_sub = types.ExternalFunction(
+    "mju_sub", types.void(types.uintp, types.uintp, types.uintp, types.int32))
+"""``void mju_sub(mjtNum* res, const mjtNum* vec1, const mjtNum* vec2, int n)``: ``res = vec1 -
+vec2``, MuJoCo's own (its rounding is the one ``mj_step2`` gets)."""
+mju_addToScl = types.ExternalFunction(
+    "mju_addToScl", types.void(types.uintp, types.uintp, types.float64, types.int32))
+"""``void mju_addToScl(mjtNum* res, const mjtNum* vec, mjtNum scl, int n)``: ``res += vec scl``,
+MuJoCo's own (the package's kernels may fuse a multiply and an add; MuJoCo's Euler step does
+not)."""
 
 mj_fullM = types.ExternalFunction("mj_fullM", types.void(types.uintp, types.uintp, types.uintp))
 """``void mj_fullM(const mjModel* m, const mjData* d, mjtNum* dst)``: the dense inertia matrix

@@ -8,6 +8,10 @@ differences are in one place (docs/interop.md §0).
   (3.4) store it dense (``ntendon x nv``) unless the model's Jacobians are sparse, and then
   with the structure in ``mjData``. :func:`tendon_jacobian` gives the sparse form in every
   case, as views on MuJoCo's memory, so the compiled loop reads one layout.
+- **``mjData.time`` as an array**: the bindings give ``d.time`` as a Python float, and the
+  compiled loop's lean pipeline must advance it in place. In every release ``time`` is the
+  ``mjData`` field just before ``energy[2]``, whose view the bindings do give; :func:`time_view`
+  makes the one-element view there and checks it against ``d.time`` before it hands it out.
 - **``MjsActuator`` fields added after 3.4** (``damping``, ``armature``, ``delay``,
   ``nsample``, ``interp``, ``velrange``, ``ffrange``): a release without a field has no such
   behaviour, so there is nothing to switch off; :func:`set_fields` sets the ones it has.
@@ -22,13 +26,14 @@ differences are in one place (docs/interop.md §0).
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["set_fields", "tendon_jacobian", "tendon_jacobian_dense"]
+__all__ = ["set_fields", "tendon_jacobian", "tendon_jacobian_dense", "time_view"]
 
 
 def set_fields(obj: Any, values: dict[str, Any]) -> list[str]:
@@ -41,6 +46,33 @@ def set_fields(obj: Any, values: dict[str, Any]) -> list[str]:
         else:
             missing.append(name)
     return missing
+
+
+def time_view(d: mujoco.MjData) -> NDArray[np.float64]:
+    """A one-element float64 view of ``d.time`` (valid while ``d`` lives): writing it sets the
+    simulation time. Raises ``RuntimeError`` where this MuJoCo's ``mjData`` is laid out otherwise
+    (the view is checked against ``d.time`` with two test values, and ``d.time`` restored).
+
+    >>> d = mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>"))
+    >>> t = time_view(d); t[0] = 0.25
+    >>> d.time
+    0.25
+    """
+    wrong = RuntimeError(f"mujoco {mujoco.__version__}: mjData.time is not where myotendon "
+                         "expects it (just before mjData.energy)")
+    if d.energy.flags.owndata:  # a copy, not MuJoCo's memory
+        raise wrong
+    address = d.energy.ctypes.data - np.dtype(np.float64).itemsize
+    view = np.ctypeslib.as_array((ctypes.c_double * 1).from_address(address))
+    saved = d.time
+    ok = True
+    for probe in (0.1234567890123, -9.87654321e-300):
+        d.time = probe
+        ok = ok and view[0] == probe
+    d.time = saved
+    if not ok:
+        raise wrong
+    return view
 
 
 def tendon_jacobian(m: mujoco.MjModel, d: mujoco.MjData) -> tuple[NDArray[np.float64],

@@ -74,7 +74,7 @@ from numpy.typing import NDArray
 from myotendon.errors import ParameterError
 from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco's symbols for the functions)
 from myotendon.mujoco.ground import NONE, SLIDE, STICK, U_ANCHOR, U_FX, U_FZ, U_STATE, U_STRIDE
-from myotendon.mujoco.stages import FORCES
+from myotendon.mujoco.stages import FORCES, FULL_STEP_FORCES
 
 __all__ = ["ContactSettings", "MujocoContact", "add_contact_ground", "contact_solref",
            "mujoco_contact", "set_contact_solref", "slide_tolerance"]
@@ -254,3 +254,4 @@ def _mujoco_contact(forces, engine, k):
 
 
 FORCES[MujocoContact] = _mujoco_contact
+FULL_STEP_FORCES.add(MujocoContact)

@@ -26,6 +26,18 @@ memory of the predicted length (the implicit step uses only the end length), so 
 not accumulate beyond first order. MuJoCo's RK4 integrator cannot be split this way (MuJoCo's
 documentation: "the RK4 solver does not work with mj_step1/2") and is refused by the loader.
 
+The lean pipeline
+-----------------
+A model whose forces all come as generalized forces (the GH2010 walker on Geyer's ground: no
+actuators, tendons, sensors, passive forces, contact or constraints; :func:`lean_reasons`)
+gives most of ``mj_step1``/``mj_step2`` nothing to do, yet each of their stages still runs its
+checks. With ``Engine.lean`` the loop calls only the stages with work (:func:`engine_positions`,
+:func:`engine_dynamics`): the same functions of MuJoCo's in the same order, and MuJoCo's own
+vector operations where ``mj_step2`` uses them, so the trajectory is the same to the bit (the
+tests check it on the walker); only what those stages would have left unchanged (sensors,
+energy, warnings of MuJoCo's own checks) is not recomputed. A non-finite or huge state still
+ends the run (:func:`engine_failure`).
+
 The step runs as the named stages of :mod:`myotendon.mujoco.stages` (paths, control, muscles,
 forces on the body, other applied forces, termination), over the structures defined there.
 
@@ -47,11 +59,26 @@ excitation ``u_k`` held over the next step.
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from myotendon._jit import kernel
 from myotendon.integrate import step_muscles
 from myotendon.meter import meter
-from myotendon.mujoco._capi import mj_step, mj_step1, mj_step2
+from myotendon.mujoco._capi import (
+    mj_comPos,
+    mj_comVel,
+    mj_factorM,
+    mj_integratePos,
+    mj_kinematics,
+    mj_makeM,
+    mj_rne,
+    mj_solveM,
+    mj_step,
+    mj_step1,
+    mj_step2,
+    mju_addToScl,
+    mju_sub,
+)
 from myotendon.mujoco.stages import (
     C_CLAMPED,
     C_INFO,
@@ -72,7 +99,95 @@ from myotendon.mujoco.stages import (
     sense_paths,
 )
 
-__all__ = ["mj_step_n", "run_steps", "run_steps_python"]
+__all__ = ["LEAN_FLAGS", "engine_dynamics", "engine_positions", "lean_reasons", "mj_step_n",
+           "run_steps", "run_steps_python"]
+
+
+# --- MuJoCo's half steps ------------------------------------------------------------------------
+
+
+@kernel(inline="always")
+def engine_positions(engine):
+    """Stage 1: MuJoCo's position and velocity stages at the current state -- ``mj_step1``, or,
+    with ``engine.lean``, only the ones a lean model needs (:func:`lean_reasons`): poses,
+    centre-of-mass frames, the inertia and its factor, velocities and the bias force
+    (``mj_kinematics``, ``mj_comPos``, ``mj_makeM``, ``mj_factorM``, ``mj_comVel``,
+    ``mj_rne``), as ``mj_step1`` calls them."""
+    if engine.lean:
+        mj_kinematics(engine.m_ptr, engine.d_ptr)
+        mj_comPos(engine.m_ptr, engine.d_ptr)
+        mj_makeM(engine.m_ptr, engine.d_ptr)
+        mj_factorM(engine.m_ptr, engine.d_ptr)
+        mj_comVel(engine.m_ptr, engine.d_ptr)
+        mj_rne(engine.m_ptr, engine.d_ptr, 0, engine.qfrc_bias.ctypes.data)
+    else:
+        mj_step1(engine.m_ptr, engine.d_ptr)
+
+
+@kernel(inline="always")
+def engine_dynamics(engine, dt):
+    """Stage 9: accelerations and MuJoCo's Euler step over ``dt`` [s] -- ``mj_step2``, or, with
+    ``engine.lean``, what it computes for a lean model: ``qacc = M^-1 (qfrc_applied -
+    qfrc_bias)`` by MuJoCo's factor, ``qvel += dt qacc``, ``qpos`` advanced by ``mj_integratePos``,
+    ``time += dt``; the same operations in the same order as ``mj_step2``, so the same bits."""
+    if engine.lean:
+        # MuJoCo's own vector operations: the package's kernels may fuse a multiply and an add
+        # (FASTMATH), MuJoCo's step does not, and the lean step must round as it does
+        nv = np.int32(engine.qacc.shape[0])
+        mju_sub(engine.qacc.ctypes.data, engine.qfrc_applied.ctypes.data,
+                engine.qfrc_bias.ctypes.data, nv)
+        mj_solveM(engine.m_ptr, engine.d_ptr, engine.qacc.ctypes.data, engine.qacc.ctypes.data, 1)
+        mju_addToScl(engine.qvel.ctypes.data, engine.qacc.ctypes.data, dt, nv)
+        mj_integratePos(engine.m_ptr, engine.qpos.ctypes.data, engine.qvel.ctypes.data, dt)
+        engine.time[0] += dt
+    else:
+        mj_step2(engine.m_ptr, engine.d_ptr)
+
+
+LEAN_FLAGS = {"contact": mujoco.mjtDisableBit.mjDSBL_CONTACT,
+              "constraint": mujoco.mjtDisableBit.mjDSBL_CONSTRAINT}
+"""The ``<flag>`` settings a lean model must disable."""
+
+
+def lean_reasons(m: mujoco.MjModel) -> list[str]:
+    """Why ``m`` cannot be stepped by the lean pipeline (:func:`engine_positions`,
+    :func:`engine_dynamics`): an empty list when it can.
+
+    The lean pipeline leaves out every stage of ``mj_step1``/``mj_step2`` that has nothing to do
+    for a model whose forces all come as ``qfrc_applied`` (and gravity): no actuators, tendons,
+    sensors, flexes or plugins, no passive forces (joint springs and damping, gravity
+    compensation, fluid forces), contact and constraints disabled, energy and sleep off, and
+    MuJoCo's Euler integrator. ``xfrc_applied`` is not applied (the simulator refuses a run with
+    it set).
+
+    >>> m = mujoco.MjModel.from_xml_string(
+    ...     '<mujoco><worldbody><body><joint type="slide" damping="1"/><geom size="1"/></body>'
+    ...     '</worldbody></mujoco>')
+    >>> lean_reasons(m)[:2]
+    ['contact is not disabled (<flag contact="disable"/>)', 'constraint is not disabled (<flag constraint="disable"/>)']
+    """
+    out = []
+    for name, bit in LEAN_FLAGS.items():
+        if not m.opt.disableflags & bit:
+            out.append(f'{name} is not disabled (<flag {name}="disable"/>)')
+    if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
+        out.append(f"integrator is {mujoco.mjtIntegrator(m.opt.integrator).name}, not mjINT_EULER")
+    for what, n in (("actuators", m.nu), ("activations", m.na), ("tendons", m.ntendon),
+                    ("sensors", m.nsensor), ("flexes", m.nflex), ("plugins", m.nplugin)):
+        if n:
+            out.append(f"it has {n} {what}")
+    for what, values in (("joint damping (dof_damping)", m.dof_damping),
+                         ("joint stiffness (jnt_stiffness)", m.jnt_stiffness),
+                         ("gravity compensation (body_gravcomp)", m.body_gravcomp)):
+        if np.any(values != 0.0):
+            out.append(f"it has {what}")
+    if m.opt.density != 0.0 or m.opt.viscosity != 0.0:
+        out.append("it has fluid forces (option density or viscosity)")
+    for name in ("mjENBL_ENERGY", "mjENBL_SLEEP", "mjENBL_FWDINV"):
+        bit = getattr(mujoco.mjtEnableBit, name, None)
+        if bit is not None and m.opt.enableflags & bit:
+            out.append(f"{name} is enabled")
+    return out
 
 
 @kernel(inline="always")
@@ -191,7 +306,7 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
     # (benchmarks/walker.py measured 1.5-3 us a step on the walker); the arithmetic is the same.
     for _ in range(n_steps):
         k = counters[C_STEP]
-        mj_step1(engine.m_ptr, engine.d_ptr)
+        engine_positions(engine)
         status, info = engine_failure(engine)
         if status != RUNNING:
             counters[C_STATUS] = status
@@ -224,7 +339,7 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
             counters[C_TERM_STEP] = k + 1
             return
         apply_forces(forces, engine, k)
-        mj_step2(engine.m_ptr, engine.d_ptr)
+        engine_dynamics(engine, dt)
         counters[C_STEP] = k + 1
     if final:
         _finish(engine, paths, muscles, state, ctrl, term, rec, counters)
@@ -232,7 +347,7 @@ def run_steps(engine, paths, muscles, state, ctrl, forces, term, rec, counters, 
 
 @kernel(inline="always")
 def _finish(engine, paths, muscles, state, ctrl, term, rec, counters):
-    mj_step1(engine.m_ptr, engine.d_ptr)
+    engine_positions(engine)
     _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters)
 
 
@@ -281,20 +396,45 @@ def _finish_after_step1(engine, paths, muscles, state, ctrl, term, rec, counters
 def run_steps_python(m: mujoco.MjModel, d: mujoco.MjData, engine, paths, muscles, state, ctrl,
                      forces, term, rec, counters, n_steps: int, dt: float, final: bool) -> None:
     """The same loop as :func:`run_steps`, stepped from Python (the reference implementation):
-    MuJoCo's half steps through its Python bindings, each group of stages through a compiled
-    wrapper of the very kernels :func:`run_steps` inlines."""
+    MuJoCo's half steps (or the lean pipeline's stages) through its Python bindings, each group
+    of stages through a compiled wrapper of the very kernels :func:`run_steps` inlines."""
     for _ in range(n_steps):
         k = int(counters[C_STEP])
-        mujoco.mj_step1(m, d)
+        _py_positions(m, d, engine.lean)
         if not _py_begin(engine, paths, muscles, state, ctrl, term, rec, counters, k):
             return
         if not _py_muscles(engine, paths, muscles, state, forces, counters, k, dt):
             return
-        mujoco.mj_step2(m, d)
+        _py_dynamics(m, d, engine.lean, dt)
         counters[C_STEP] = k + 1
     if final:
-        mujoco.mj_step1(m, d)
+        _py_positions(m, d, engine.lean)
         _py_finish(engine, paths, muscles, state, ctrl, term, rec, counters)
+
+
+def _py_positions(m: mujoco.MjModel, d: mujoco.MjData, lean: bool) -> None:
+    """:func:`engine_positions` through MuJoCo's Python bindings."""
+    if not lean:
+        mujoco.mj_step1(m, d)
+        return
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    mujoco.mj_makeM(m, d)
+    mujoco.mj_factorM(m, d)
+    mujoco.mj_comVel(m, d)
+    mujoco.mj_rne(m, d, 0, d.qfrc_bias)
+
+
+def _py_dynamics(m: mujoco.MjModel, d: mujoco.MjData, lean: bool, dt: float) -> None:
+    """:func:`engine_dynamics` through MuJoCo's Python bindings."""
+    if not lean:
+        mujoco.mj_step2(m, d)
+        return
+    qfrc = d.qfrc_applied - d.qfrc_bias
+    mujoco.mj_solveM(m, d, d.qacc.reshape(1, -1), qfrc.reshape(1, -1))
+    d.qvel += d.qacc * dt
+    mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
+    d.time += dt
 
 
 @kernel

@@ -554,13 +554,14 @@ class MusculoskeletalModel:
                   formulation: str = "gh2010", forces: Any = None, termination: Any = None,
                   termination_names: tuple[str, ...] | None = None,
                   loop: str = "compiled", energy: Any = None,
-                  energy_params: Any = None) -> Simulator:
+                  energy_params: Any = None, pipeline: str = "mujoco") -> Simulator:
         """A :class:`~myotendon.mujoco.simulator.Simulator` of this model, for step-by-step use
         (``reset()``, ``step(n)``, ``excitation``, ``snapshot()``); arguments as
-        :meth:`simulate`'s."""
+        :meth:`simulate`'s, and ``pipeline`` as the simulator's."""
         return Simulator(self, dt, method=method, formulation=formulation, forces=forces,
                          termination=termination, termination_names=termination_names,
-                         loop=loop, energy=energy, energy_params=energy_params)
+                         loop=loop, energy=energy, energy_params=energy_params,
+                         pipeline=pipeline)
 
     def paths_kind(self) -> TendonPaths:
         """The paths stage of this model: every muscle on its MuJoCo tendon."""

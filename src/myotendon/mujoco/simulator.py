@@ -43,7 +43,7 @@ from myotendon.integrate import SPECS
 from myotendon.mtu import equilibrium, formulation_code, tension
 from myotendon.mujoco import loop as _loop
 from myotendon.mujoco._capi import timer_off
-from myotendon.mujoco._compat import tendon_jacobian
+from myotendon.mujoco._compat import tendon_jacobian, time_view
 from myotendon.mujoco.controllers import (
     CompiledController,
     ControlContext,
@@ -57,6 +57,7 @@ from myotendon.mujoco.stages import (
     C_STATUS,
     C_STEP,
     C_TERM_STEP,
+    FULL_STEP_FORCES,
     N_COUNTERS,
     RUNNING,
     STATUS_NAMES,
@@ -70,6 +71,7 @@ from myotendon.mujoco.stages import (
     Recorder,
     Schedule,
     control,
+    force_kinds,
     path_speeds,
     sense_paths,
 )
@@ -77,7 +79,7 @@ from myotendon.simulate import CHUNK_ELEMENTS, InputSignal, check_excitation, pr
 
 _log = logging.getLogger(__name__)
 
-__all__ = ["LOOPS", "RunState", "Simulator", "copy_kind", "engine_for", "slack_reasons"]
+__all__ = ["LOOPS", "PIPELINES", "RunState", "Simulator", "copy_kind", "engine_for", "slack_reasons"]
 
 LOOPS = ("compiled", "python")
 """Time loops: ``"compiled"`` (Numba, no Python per step) and ``"python"`` (the reference)."""
@@ -174,12 +176,19 @@ class Simulator:
     energy_params : MetabolicParams, optional
         Per-muscle metabolic parameters; default
         :meth:`MetabolicParams.for_muscles <myotendon.energy.MetabolicParams.for_muscles>`.
+    pipeline : str
+        How MuJoCo is stepped: ``"mujoco"`` (default), its ``mj_step1``/``mj_step2``;
+        ``"lean"``, only the stages a model whose forces all come as generalized forces needs
+        (:func:`myotendon.mujoco.loop.lean_reasons` says which models qualify; the applied
+        forces must not need MuJoCo's whole step, :data:`~myotendon.mujoco.stages.FULL_STEP_FORCES`).
+        The results are the same bits; the lean one is cheaper (``benchmarks/walker.py``).
     """
 
     def __init__(self, model, dt: float | None = None, *, method: str = "implicit",
                  formulation: str = "gh2010", forces: Any = None, termination: Any = None,
                  termination_names: tuple[str, ...] | None = None, loop: str = "compiled",
-                 energy: Any = None, energy_params: MetabolicParams | None = None):
+                 energy: Any = None, energy_params: MetabolicParams | None = None,
+                 pipeline: str = "mujoco"):
         if method not in SPECS:
             raise bad("method", f"one of {sorted(SPECS)}", method)
         if loop not in LOOPS:
@@ -194,7 +203,9 @@ class Simulator:
         self.dt = float(m.opt.timestep)
         self.m, self.d = m, mujoco.MjData(m)
         d = self.d
-        self.engine = engine_for(m, d)
+        self.forces = NoForces() if forces is None else forces
+        self.pipeline = _pipeline(pipeline, m, self.forces)
+        self.engine = engine_for(m, d, lean=self.pipeline == "lean")
         self.paths = model.paths_kind()
         p = model.muscles.packed
         self.spec = SPECS[method]
@@ -202,7 +213,6 @@ class Simulator:
         self.energy_model = None if isinstance(self.meter, NoMeter) else self.meter.model
         meter = self.meter
         self.muscle_model = MuscleModel(p, form, self.spec.kind(p, self.dt), meter)
-        self.forces = NoForces() if forces is None else forces
         self.termination = NoTermination() if termination is None else termination
         self.termination_names = tuple(termination_names or ())
         self.counters = np.zeros(N_COUNTERS, dtype=np.int64)
@@ -535,6 +545,10 @@ class Simulator:
             bar.close()
 
     def _run(self, ctrl: Any, rec: Recorder, n: int, final: bool) -> None:
+        if self.engine.lean and np.any(self.d.xfrc_applied != 0.0):
+            raise ParameterError("xfrc_applied is set, and the lean pipeline does not apply it: "
+                                 "give the force as an applied-force kind (e.g. SitePushes) "
+                                 "or use pipeline='mujoco'")
         args = (self.engine, self.paths, self.muscle_model, self.state, ctrl, self.forces,
                 self.termination, rec, self.counters, n, self.dt, final)
         with timer_off():  # nothing reads MuJoCo's stage timers; their clock reads cost (_capi)
@@ -627,14 +641,34 @@ ARM_BYTES_MAX = 2 << 30
 """Largest moment-arm record (bytes) a run allocates before asking for ``every``."""
 
 
-def engine_for(m: mujoco.MjModel, d: mujoco.MjData) -> Engine:
+def engine_for(m: mujoco.MjModel, d: mujoco.MjData, *, lean: bool = False) -> Engine:
     """The :class:`~myotendon.mujoco.stages.Engine` of a MuJoCo model and its data: their
-    pointers and NumPy views on their memory (valid while both live)."""
+    pointers and NumPy views on their memory (valid while both live); ``lean``: stepped by the
+    loop's lean pipeline (the caller has checked :func:`~myotendon.mujoco.loop.lean_reasons`)."""
     return Engine(
         m._address, d._address, d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.ten_length,
         d.ten_velocity, *tendon_jacobian(m, d),
         m.dof_damping, d.warning.number, d.warning.number.copy(), d.site_xpos, d.userdata,
-        d.qfrc_bias, d.qfrc_passive, d.sensordata, d.qLDiagInv)
+        d.qfrc_bias, d.qfrc_passive, d.sensordata, d.qLDiagInv, d.qacc, time_view(d),
+        bool(lean))
+
+
+PIPELINES = ("mujoco", "lean")
+"""The ways a :class:`Simulator` steps MuJoCo (its ``pipeline`` argument)."""
+
+
+def _pipeline(pipeline: str, m: mujoco.MjModel, forces: Any) -> str:
+    if pipeline not in PIPELINES:
+        raise bad("pipeline", f"one of {list(PIPELINES)}", pipeline)
+    if pipeline == "mujoco":
+        return pipeline
+    reasons = _loop.lean_reasons(m)
+    reasons += [f"the applied forces include {type(k).__name__}, which needs MuJoCo's whole step"
+                for k in force_kinds(forces) if type(k) in FULL_STEP_FORCES]
+    if reasons:
+        raise ParameterError("pipeline='lean' needs a model whose forces all come as generalized "
+                             "forces; this one cannot: " + "; ".join(reasons))
+    return pipeline
 
 
 def slack_reasons(muscles: Any, l_mtu: NDArray[np.float64], l_ce: NDArray[np.float64],

@@ -3,7 +3,8 @@ r"""The coupled step in named stages, and the few structures that carry a run.
 One step of :func:`myotendon.mujoco.loop.run_steps` from ``t_k`` to ``t_{k+1}`` is this fixed
 sequence (the scheme and why it is built so are in :mod:`myotendon.mujoco.loop`):
 
-1. **engine positions** -- ``mj_step1``; MuJoCo's warnings and a non-finite body state end the
+1. **engine positions** -- ``mj_step1`` (or the lean pipeline's stages,
+   :func:`myotendon.mujoco.loop.engine_positions`); MuJoCo's warnings and a non-finite body state end the
    run (:data:`DIVERGED`);
 2. **termination** -- :func:`check_termination`: a condition (a fall) ends the run cleanly
    (:data:`TERMINATED`);
@@ -14,7 +15,8 @@ sequence (the scheme and why it is built so are in :mod:`myotendon.mujoco.loop`)
 7. **forces on the body** -- :func:`apply_tension`: the tensions go to MuJoCo along the paths;
    an absurd or non-finite tension ends the run (:data:`DIVERGED`);
 8. **other applied forces** -- :func:`apply_forces` (soft joint limits, a ground, ...);
-9. **engine dynamics** -- ``mj_step2``.
+9. **engine dynamics** -- ``mj_step2`` (or the lean pipeline's,
+   :func:`myotendon.mujoco.loop.engine_dynamics`).
 
 Each of :func:`sense_paths`, :func:`apply_tension`, :func:`control`, :func:`apply_forces` and
 :func:`check_termination` is a *seam*: a compiled function whose implementation is chosen, when
@@ -56,11 +58,11 @@ from myotendon.paths.lever import lever_kernel_at, lever_sin_ref
 
 __all__ = [
     "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
-    "DIVERGED_F_NORM", "Engine", "FORCES", "ForcePair", "LeverPaths",
+    "DIVERGED_F_NORM", "Engine", "FORCES", "FULL_STEP_FORCES", "ForcePair", "LeverPaths",
     "MuscleModel", "MuscleState", "NoForces", "NoTermination", "N_COUNTERS", "PATHS_APPLY", "PATHS_RECORD",
     "PATHS_SENSE", "PATHS_SPEED", "QposBounds", "RUNNING", "Recorder", "Schedule", "SoftLimits", "STATUS_NAMES",
     "TERMINATED", "TendonPaths", "TERMINATIONS", "WARNED", "apply_forces", "apply_tension",
-    "check_termination", "control", "force_list", "lever_paths", "path_speeds", "record_paths",
+    "check_termination", "control", "force_kinds", "force_list", "lever_paths", "path_speeds", "record_paths",
     "sense_paths",
 ]
 
@@ -108,8 +110,15 @@ class Engine(NamedTuple):
 
     ``userdata`` (MuJoCo's ``mjData.userdata``, ``nuserdata`` long) is where applied-force kinds
     with a state keep it (a ground's stick/slide states and solved forces): MuJoCo's integration
-    state includes it, so snapshots carry it, controllers can read it, and it is recorded. ``sensordata`` is MuJoCo's sensor output (a
-    ground made of MuJoCo's contact reads its contact sensors there)."""
+    state includes it, so snapshots carry it, controllers can read it, and it is recorded.
+    ``sensordata`` is MuJoCo's sensor output (a ground made of MuJoCo's contact reads its contact
+    sensors there).
+
+    ``lean`` picks how the loop steps MuJoCo (:mod:`myotendon.mujoco.loop`): ``False``, its
+    ``mj_step1``/``mj_step2``; ``True``, only the stages a model without actuators, tendons,
+    sensors, passive forces and constraints needs, the same arithmetic in the same order (same
+    bits). ``qacc`` is MuJoCo's ``mjData.qacc``, ``time`` a one-element view of
+    ``mjData.time``."""
 
     m_ptr: int
     d_ptr: int
@@ -132,6 +141,9 @@ class Engine(NamedTuple):
     qfrc_passive: NDArray[np.float64]
     sensordata: NDArray[np.float64]
     qLDiagInv: NDArray[np.float64]
+    qacc: NDArray[np.float64]
+    time: NDArray[np.float64]
+    lean: bool
 
 
 class MuscleModel(NamedTuple):
@@ -548,6 +560,22 @@ def _force_pair(forces, engine, k):
 FORCES[NoForces] = _no_forces
 FORCES[SoftLimits] = _soft_limits
 FORCES[ForcePair] = _force_pair
+
+FULL_STEP_FORCES: set[type] = {SoftLimits}
+"""Applied-force kinds that need MuJoCo's whole ``mj_step1``/``mj_step2`` (not the loop's lean
+pipeline): :class:`SoftLimits` hands its damping to MuJoCo's implicit joint damping, a kind of
+MuJoCo's contact reads its constraint solve. A kind module adds its own."""
+
+
+def force_kinds(forces: Any) -> list[Any]:
+    """The single kinds in an applied-force kind (a :func:`force_list` taken apart).
+
+    >>> force_kinds(force_list(NoForces(), NoForces()))
+    [NoForces(), NoForces()]
+    """
+    if isinstance(forces, ForcePair):
+        return force_kinds(forces.first) + force_kinds(forces.rest)
+    return [forces]
 
 
 # --- termination ------------------------------------------------------------------------------

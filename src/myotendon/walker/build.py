@@ -80,16 +80,22 @@ def walker_forces(model: WalkerModel, dt: float, ground: str = "geyer",
 
 def walker_simulator(gains: Any = "2006", *, dt: float = 0.001, ground: str = "geyer",
                      speed: float = 1.3, pushes: Sequence[Push] = (), loop: str = "compiled",
-                     model: WalkerModel | None = None, energy: Any = "wang2012") -> Simulator:
+                     model: WalkerModel | None = None, energy: Any = "wang2012",
+                     pipeline: str | None = None) -> Simulator:
     """A :class:`~myotendon.mujoco.simulator.Simulator` of the walker at Geyer's start
     (``docs/walker.md``): reset, muscles in static equilibrium at activation 0.01, the reflex
     law's delay lines filled with the start; ``energy`` the metabolic model metered in the loop
-    (a name or kind of :mod:`myotendon.energy`, or ``None`` for none)."""
+    (a name or kind of :mod:`myotendon.energy`, or ``None`` for none); ``pipeline`` how MuJoCo
+    is stepped (the simulator's option; default ``"lean"`` on Geyer's ground, where MuJoCo has
+    no contact, constraint or actuator work to do, and ``"mujoco"`` on MuJoCo's contact)."""
     model = model or WalkerModel(ground=ground)
     falls, names = model.falls()
+    if pipeline is None:
+        pipeline = "lean" if ground == "geyer" else "mujoco"
     sim = Simulator(model, dt, forces=walker_forces(model, dt, ground, pushes),
                     termination=falls, termination_names=names, loop=loop, energy=energy,
-                    energy_params=None if energy is None else model.metabolic_params())
+                    energy_params=None if energy is None else model.metabolic_params(),
+                    pipeline=pipeline)
     start = model.start(speed)
     sim.reset(GH2010Reflex(layout(model), gains), qpos0=start.qpos, qvel0=start.qvel,
               a0=np.full(model.n_muscles, start.a0))
