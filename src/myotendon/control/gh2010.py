@@ -278,7 +278,9 @@ def _gh2010(ctrl, k, engine, muscles, state):
         # sensors now
         for j in range(7):
             i = mus[j]
-            f[j] = tension(p, i, state.l_mtu[i], state.l_ce[i]) / p[P_F_MAX, i]
+            # the law reads the forces of SOL, GAS, VAS, HAM, GLU, not of TA and HFL
+            if j != _TA and j != _HFL:
+                f[j] = tension(p, i, state.l_mtu[i], state.l_ce[i]) / p[P_F_MAX, i]
             lce[j] = state.l_ce[i] / p[P_L_OPT, i]
         phi_k = c[0] + c[1] * engine.qpos[ctrl.knee[leg, 0]]
         phi_k_dot = c[1] * engine.qvel[ctrl.knee[leg, 1]]
