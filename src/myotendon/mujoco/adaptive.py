@@ -33,7 +33,8 @@ rates at the step's two ends) and a combination of the implicit stages with ``R(
 (:data:`B_HAT_I`), so a very stiff fibre does not inflate the estimate. The error norm is the
 root mean square of ``err_j / (atol_j + rtol max(|y_j|, |y_j'|))`` over every component, with
 ``atol`` per group (joint positions, joint velocities, activations, fibre lengths), and the step
-grows or shrinks by ``0.9 err^(-1/3)`` within [0.2, 5]. A step whose state or tension is not
+grows or shrinks by ``0.9 err^(-1/3)`` within [0.2, 5] (no growth right after a rejected
+step). A step whose state or tension is not
 finite, or whose tension passes :data:`~myotendon.mujoco.stages.DIVERGED_F_NORM` ``F_max``, is
 a *failed* step: retried at a quarter of its size (counted apart from error-test rejections).
 
@@ -54,6 +55,19 @@ singular at ``a = 0`` with a short fibre, so a step that starts with any muscle 
 :data:`A_MIN_ARK` is an ARS(4,4,3) step instead (error exponent 1/3 there, 1/4 otherwise);
 both are one-step methods, so they mix freely. Implicit stages are the same backward-Euler
 balance solves with step ``h/4``.
+
+Its embedded solution is not L-stable (``R(inf) = -0.15``; ``0.2`` for ``"ark548"``), so a stiff
+fibre's error estimate is filtered as in Hairer & Wanner (Solving ODEs II, §IV.8): each fibre's
+part is divided by ``1 - gamma h lambda`` (at least 1), ``lambda = dv_ce/dl_ce`` at the last
+stage (:func:`_fibre_damping`, from the force balance's derivatives).
+
+Turning fibres: ``f_V``'s slope jumps at ``v_ce = 0`` (docs/model.md §2), so a step across a
+fibre's turn is of low order, and its error estimate does not see it. A step in which a
+fibre's stage rate has the other sign than at the start is therefore tried again, ending
+where that fibre turns (:func:`_kink_fraction`: Newton from the start on the branch it
+approaches), up to :data:`KINK_CUTS` times; the next step starts at the turn
+(``counters["kink_cuts"]``). Only turns that can matter at the tolerance cut steps
+(:data:`KINK_ERR`), and at most :data:`KINK_RUN` accepted steps in a row end at one.
 
 Method ``"ark548"``
 -------------------
@@ -76,11 +90,11 @@ from numpy.typing import NDArray
 
 from myotendon._jit import kernel
 from myotendon.integrate import implicit_bracket
-from myotendon.mtu import (EQ_OK, L_CE_MIN_NORM, STEP_R_TOL, equilibrium_kernel, solve_balance,
-                           tension, v_ce_explicit)
+from myotendon.mtu import (EQ_OK, L_CE_MIN_NORM, STEP_R_TOL, balance_residual,
+                           equilibrium_kernel, solve_balance, tension, v_ce_explicit)
 from myotendon.mujoco import _capi  # noqa: F401  (loads libmujoco into LLVM's symbol table)
 from myotendon.mujoco.stages import DIVERGED, DIVERGED_F_NORM, QMAX, RUNNING
-from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT
+from myotendon.params import P_F_MAX, P_L_OPT, P_TAU, P_TAU_DEACT, P_V_MAX
 
 __all__ = ["AE", "AI", "B_HAT_E", "B_HAT_I", "Body", "K_ACCEPTED", "K_EVALS", "K_FAILED",
            "K_NEWTON", "K_REJECTED", "K_ROW", "K_STATUS", "N_K", "N_WORK",
@@ -206,17 +220,31 @@ ERR_5 = B5 - D5
 SCHEMES = ("ars443", "ark436", "ark548")
 """The methods of :func:`integrate_chunk` (its ``scheme`` argument is the index)."""
 
-K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON = range(9)
+(K_STATUS, K_ROW, K_ACCEPTED, K_REJECTED, K_FAILED, K_EVALS, K_SEG, K_OUT, K_NEWTON,
+ K_KINK) = range(10)
 """Indices into the counters of :func:`integrate_chunk`: status, next record row, accepted,
 rejected (error test) and failed (non-finite or absurd) steps, forward-dynamics evaluations,
 current excitation segment, next output time, Newton iterations of the fibre stages (balance
-evaluations)."""
-N_K = 9
-N_WORK = 45
+evaluations), steps tried and cut short at a fibre's change of direction."""
+N_K = 10
+N_WORK = 46
 """Rows of :func:`integrate_chunk`'s scratch."""
 
 H_MIN = 1e-12
 """Smallest step [s]: a failed step below it ends the run (diverged)."""
+KINK_CUTS = 4
+"""Most times one step is cut short at a fibre's change of direction (:func:`_kink_fraction`)."""
+KINK_RUN = 3
+"""Most accepted steps in a row that end at a turn: a fibre coming to rest (its rate touching
+zero, not crossing it) or hovering about zero would otherwise cut every step."""
+KINK_ERR = 1e-2
+"""A turn cuts the step only where ``KINK_ERR h max|k_r - v0|`` (a bound on the error of the
+step across it, the rate's change over the step times ``h``) exceeds the fibre's error scale
+``atol + rtol |l_ce|_max``: at loose tolerances a turn is left inside the step."""
+KINK_THETA = 1e-3
+"""A change of direction within this fraction of a step's start or end is left inside it."""
+KINK_V_EPS = 1e-6
+"""Fibre rates below this [m/s] count as no direction (a fibre at rest does not cut steps)."""
 
 
 class Body(NamedTuple):
@@ -307,7 +335,9 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     ``SCHEMES[scheme]``.
 
     ``state`` rows: ``q``, ``v``, ``acc`` (the body's rates at the current state), ``a``,
-    ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` = ``[t, h]`` (time and proposed step).
+    ``l_ce``, ``v_ce`` (the fibre rate at the current state), each ``max(nv, n)`` long. ``t_h`` =
+    ``[t, h, rejected, turns]`` (time, proposed step, 1 if the last step tried was rejected, the
+    accepted steps in a row that ended at a fibre's turn).
     Excitation: ``u_rows[s]`` held on ``[t_breaks[s], t_breaks[s + 1])``. A record row is written
     at each output time ``t_out`` (steps end on them) and, with ``record_steps``, after every
     accepted step. ``atol`` per group ``(q, v, a, l_ce)``; ``h_fixed > 0`` takes steps of that
@@ -342,6 +372,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
     # "ark436": the step's end state of the body (its last stage is not the end state)
     q_end = work[43, :nv]
     v_end = work[44, :nv]
+    # each fibre's 1 - gamma h dv_ce/dl_ce at the step's last stage (the error estimate's filter)
+    damp = work[45, :n]
     # the additive pair of "ark436" / "ark548"
     if scheme == 2:
         ae, ai, bw, cc, ew, gam, ns, expo_hi = AE5, AI5, B5, C5, ERR_5, GAMMA5, 8, 0.2
@@ -350,6 +382,11 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
 
     t = t_h[0]
     h = t_h[1]
+    after_reject = t_h[2] != 0.0
+    # a fibre's change of direction inside the last step tried: the end of the next try
+    h_kink = 0.0
+    kink_cuts = 0
+    kink_run = int(t_h[3])
     n_seg = u_rows.shape[0]
     while t < t_end and k[K_STATUS] == RUNNING:
         if k[K_ROW] >= rec_t.shape[0]:
@@ -371,6 +408,10 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
         clipped = t + h_try >= stop - 1e-12 * max(1.0, abs(stop))
         if clipped:
             h_try = stop - t
+        cut = h_kink > 0.0 and h_kink < h_try
+        if cut:
+            h_try = h_kink
+            clipped = False
         four = scheme >= 1
         if four:
             for i in range(n):
@@ -390,18 +431,35 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
                 k[K_STATUS] = DIVERGED
                 break
             continue
+        turned = False
+        if four and h_fixed == 0.0:
+            theta = _kink_fraction(v_ce, dv_ce, h_try, ki_l, cc, ns, l_ce, y_max[3], atol[3],
+                                   rtol)
+            turned = theta < 1.0
+            if (KINK_THETA < theta < 1.0 - KINK_THETA and kink_cuts < KINK_CUTS
+                    and kink_run < KINK_RUN):
+                # f_V's slope jumps where a fibre turns (v_ce = 0): a step across it is low
+                # order and its error estimate blind to that, so the step ends there instead
+                k[K_KINK] += 1
+                kink_cuts += 1
+                h_kink = theta * h_try
+                continue
         expo = expo_hi if four else 1.0 / 3.0
         if h_fixed > 0.0:
             err = 0.0
         elif four:
+            for i in range(n):
+                damp[i] = _fibre_damping(p, i, form, gam * h_try, a_s[i], l_s[i],
+                                         ki_l[ns - 1, i], l_mtu[i])
             err = _scaled_error(h_try, ns, ew, ew, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l,
-                                q_end, v_end, a_s, l_s, y_max, rtol, atol)
+                                q_end, v_end, a_s, l_s, y_max, rtol, atol, damp)
         else:
             err = _error_norm(h_try, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s,
                               y_max, rtol, atol)
         if err > 1.0:
             k[K_REJECTED] += 1
             h = h_try * max(0.2, 0.9 * err ** (-expo))
+            after_reject = True
             continue
         if four:
             # the rates at the end state (the next step's first stage): the body's last stage
@@ -442,10 +500,19 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
             y_max[3, i] = max(y_max[3, i], l_ce[i])
         t = stop if clipped else t + h_try
         k[K_ACCEPTED] += 1
+        h_kink = 0.0
+        kink_cuts = 0
+        # a run of steps ending at turns lasts until a step without one
+        kink_run = kink_run + 1 if cut else (kink_run if turned else 0)
         factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
-        # a step cut short by an event or an output keeps the size the error asked for
+        if after_reject:
+            # no growth right after a rejection (Hairer, Norsett & Wanner, II.4)
+            factor = min(factor, 1.0)
+        after_reject = False
+        # a step cut short by an event, an output or a turning fibre keeps the size the error
+        # asked for
         h_next = h_try * factor
-        h = max(h, h_next) if clipped else h_next
+        h = max(h, h_next) if clipped or cut else h_next
         at_out = k[K_OUT] < t_out.shape[0] and abs(t_out[k[K_OUT]] - t) <= 1e-12 * max(1.0, t)
         if record_steps or at_out:
             r = k[K_ROW]
@@ -464,6 +531,8 @@ def integrate_chunk(body, ten_id, act_id, p, form, scheme, u_rows, t_breaks, t_o
             k[K_OUT] += 1
     t_h[0] = t
     t_h[1] = h
+    t_h[2] = 1.0 if after_reject else 0.0
+    t_h[3] = kink_run
 
 
 @kernel(inline="always")
@@ -561,12 +630,12 @@ def _error_norm(h, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs, a_s, l_s, y_ma
     """RMS of the scaled difference between the third-order ARS(4,4,3) step and its embedded
     pair (:func:`_scaled_error` with its weights)."""
     return _scaled_error(h, 5, ERR_E3, ERR_I3, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, qs, vs,
-                         a_s, l_s, y_max, rtol, atol)
+                         a_s, l_s, y_max, rtol, atol, a_s[:0])
 
 
 @kernel(inline="always")
 def _scaled_error(h, n_stages, w_e, w_i, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, q_new, v_new,
-                  a_new, l_new, y_max, rtol, atol):
+                  a_new, l_new, y_max, rtol, atol, damp):
     """RMS over every component of ``h sum_r w[r] k_r`` (the step minus its embedded pair; ``w_e``
     for the body's rates, ``w_i`` for the muscles') scaled by ``atol + rtol max(|y_old|,
     |y_new|, |y|_max so far)`` (``y_max`` rows: ``q``, ``v``, ``a``, ``l_ce``)."""
@@ -590,6 +659,8 @@ def _scaled_error(h, n_stages, w_e, w_i, q, v, a, l_ce, ke_q, ke_v, ki_a, ki_l, 
             el += w_i[r] * ki_l[r, i]
         sa = atol[2] + rtol * max(max(abs(a[i]), abs(a_new[i])), y_max[2, i])
         sl = atol[3] + rtol * max(max(abs(l_ce[i]), abs(l_new[i])), y_max[3, i])
+        if damp.shape[0] > 0:
+            el /= damp[i]
         total += (h * ea / sa) ** 2 + (h * el / sl) ** 2
     return (total / (2 * nv + 2 * n)) ** 0.5
 
@@ -633,6 +704,47 @@ def _ark_step(body, ten_id, act_id, p, form, u, h, q, v, acc, a, l_ce, v_ce, dv_
         for j in range(nv):
             ke_q[s, j] = vs[j]
     return _explicit_sum(q, v, ke_q, ke_v, bw, ns, h, q_end, v_end)
+
+
+@kernel(inline="always")
+def _kink_fraction(v0, dv0, h, ki_l, cc, ns, l_ce, l_max, atol_l, rtol):
+    """The earliest fraction of a step of size ``h`` at which a fibre's rate changes sign (1 if
+    none). A fibre moving at the step's start (``|v0| >`` :data:`KINK_V_EPS`) turns inside the
+    step where a stage's rate has the other sign, if the turn can matter (:data:`KINK_ERR`,
+    with ``l_max`` the largest fibre lengths so far). It turns where its rate, followed from
+    the start with its slope ``dv0`` there, reaches zero (the turning point is approached on one
+    smooth branch of f_V), or, where that slope points away from zero or past the step, where
+    the line from the start to the earliest such stage does."""
+    theta = 1.0
+    for i in range(v0.shape[0]):
+        w = v0[i]
+        if abs(w) <= KINK_V_EPS:
+            continue
+        th = 1.0
+        change = 0.0
+        for r in range(1, ns):
+            kr = ki_l[r, i]
+            change = max(change, abs(kr - w))
+            if kr * w < 0.0 and abs(kr) > KINK_V_EPS:
+                th = min(th, cc[r] * w / (w - kr))
+        scale = atol_l + rtol * max(l_ce[i], l_max[i])
+        if th < 1.0 and KINK_ERR * h * change > scale:
+            tangent = -w / (dv0[i] * h) if dv0[i] * w < 0.0 else 1.0
+            theta = min(theta, tangent if tangent < 1.0 else th)
+    return theta
+
+
+@kernel(inline="always")
+def _fibre_damping(p, i, form, hg, a_i, l_i, v_i, l_mtu_i):
+    """``1 - hg lambda`` of muscle ``i``'s fibre at a stage (``lambda = dv_ce/dl_ce`` at fixed
+    ``a`` and ``l_mtu``; at least 1): the force balance ``Phi(l, v) = 0`` at the stage's length
+    ``l_i`` and rate ``v_i``, its derivative along a backward-Euler step of ``hg`` and of
+    ``2 hg`` through the same state giving ``Phi_l + Phi_v / hg`` and ``Phi_l + Phi_v / (2 hg)``."""
+    inv_h = 1.0 / (p[P_V_MAX, i] * p[P_L_OPT, i] * hg)
+    _, d1 = balance_residual(p, i, form, l_mtu_i, a_i, l_i, l_i - hg * v_i, inv_h)
+    _, d2 = balance_residual(p, i, form, l_mtu_i, a_i, l_i, l_i - 2.0 * hg * v_i, 0.5 * inv_h)
+    phi_v = 2.0 * (d1 - d2)
+    return max(1.0, d1 / phi_v) if phi_v < 0.0 else 1.0
 
 
 @kernel(inline="always")
