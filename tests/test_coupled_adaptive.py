@@ -164,6 +164,21 @@ def test_through_zero_activation_the_arm_never_fails(arm, method):
     assert np.all(np.isfinite(res.qpos))
 
 
+@pytest.mark.parametrize("method", ["ars443", "ark436"])
+def test_a_fast_arm_at_its_shoulder_stop_keeps_its_paths_and_never_fails(arm, method):
+    # this draw drives the shoulder into its upper stop at about 1 rad/s; with the range's end
+    # at 1.6 rad the soft limit let it reach 1.6165 rad, past the posterior deltoid's path flip
+    # (1.6095 rad), and on the way back the path jumped by 3 cm: a diverged run at 0.3634 s
+    rng = np.random.default_rng(0)
+    rows = rng.uniform(0.0, 1.0, (30, arm.n_muscles))
+    rows[rng.uniform(size=rows.shape) < 0.4] = 0.0
+    res = arm.simulate(1.0, np.repeat(rows, 100, axis=0), method=method, rtol=1e-6,
+                       atol=1e-8, t_eval=np.arange(0, 101) * 0.01)
+    assert res.success, res.message
+    assert res.counters["failed"] == 0
+    assert np.max(res.qpos[:, 0]) > arm.mj_model.jnt_range[0, 1]  # it does reach the stop
+
+
 def test_fixed_step_default_is_unchanged(mass):
     a = mass.simulate(0.05, 0.3)
     b = mass.simulate(0.05, 0.3, method="implicit")

@@ -257,6 +257,24 @@ def test_arm_moment_arms_keep_their_anatomical_sign_over_the_joint_ranges(arm):
                 assert np.all(np.sign(r[:, i, j]) == sign[name][j]), (name, j)
 
 
+def test_arm_paths_are_continuous_past_the_joint_ranges_by_the_soft_limits_overshoot(arm):
+    # a soft limit lets a fast arm pass its range by a few hundredths of a radian; the
+    # posterior deltoid's path jumps by 3 cm at a shoulder angle of 1.6095 rad, so the range
+    # must end short of that by more than the overshoot
+    m = arm.mj_model
+    d = mujoco.MjData(m)
+    (s_lo, s_hi), (e_lo, e_hi) = m.jnt_range
+    step = 5e-4
+    for e in np.linspace(e_lo - 0.05, e_hi + 0.05, 7):
+        lengths = []
+        for s in np.arange(s_lo - 0.05, s_hi + 0.05, step):
+            d.qpos[:] = [s, e]
+            mujoco.mj_fwdPosition(m, d)
+            lengths.append(d.ten_length.copy())
+        # a smooth path changes by (moment arm <= 5 cm) x step per step
+        assert np.abs(np.diff(lengths, axis=0)).max() < 0.05 * step * 1.5, e
+
+
 @pytest.mark.parametrize("pose", [[0.5, 1.2], [0.1, 0.4], [1.2, 2.0], [-0.4, 0.9]])
 def test_moment_arms_equal_minus_dl_dq_by_central_differences(arm, pose):
     h = 1e-6

@@ -12,10 +12,13 @@
     of mass; elbow 0.2904 m below the shoulder; ulna-radius-hand mass 1.534315 kg, centre of
     mass 0.181479 m below the elbow, inertia (0.019281, 0.020062, 0.001571) kg m^2. arm26's
     long-axis inertia (its y) is our z; its flexion axis (z) is our y.
-  - Joint ranges: shoulder -0.6 to 1.6 rad (-34 to 92 deg), the range over which every
+  - Joint ranges: shoulder -0.6 to 1.55 rad (-34 to 89 deg), inside the range over which every
     muscle's moment arm keeps its anatomical sign in this planar geometry (beyond it the
     posterior deltoid, the short biceps head and the long triceps head flip, which real paths
-    avoid by wrapping in 3-D); elbow 0 to 2.443 rad (0 to 140 deg; arm26 allows 0 to 130 deg).
+    avoid by wrapping in 3-D; the posterior deltoid's path jumps by 3 cm at 1.6095 rad). The
+    upper end leaves that flip a margin, since the soft limit lets a fast arm pass its range
+    by a few hundredths of a radian (with 1.6 a random-excitation run reached 1.6165 rad and
+    its deltoid path jumped on the way back); elbow 0 to 2.443 rad (0 to 140 deg; arm26 allows 0 to 130 deg).
   - Muscle paths: drawn for this planar model (arm26's are 3-D with wrap ellipsoids), placed
     so the moment arms match the published ranges: elbow flexion arm of the biceps about 2 cm
     extended and 4-4.5 cm at 90 deg, brachialis 1 to 2.5 cm, triceps about -2 cm throughout
@@ -47,7 +50,7 @@
     <site name="head_front" pos="0.06 0 0"/>
     <site name="head_back" pos="-0.06 0 0"/>
     <body name="humerus" pos="0 0 0">
-      <joint name="shoulder" type="hinge" axis="0 -1 0" range="-0.6 1.6"/>
+      <joint name="shoulder" type="hinge" axis="0 -1 0" range="-0.6 1.55"/>
       <inertial pos="0 0 -0.180496" mass="1.864572" diaginertia="0.01481 0.013193 0.004551"/>
       <geom name="humerus" type="capsule" fromto="0 0 0 0 0 -0.2904" size="0.018"
             rgba="0.85 0.85 0.8 1"/>
