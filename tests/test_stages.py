@@ -38,7 +38,7 @@ def test_the_lean_pipeline_says_why_a_model_cannot_take_it(mass, arm):
     with pytest.raises(ParameterError, match="pipeline") as e:
         mass.simulator(pipeline="fast")
     assert "'fast'" in str(e.value) and "lean" in str(e.value)
-    with pytest.raises(ParameterError, match="it has 1 actuators; it has 1 tendons"):
+    with pytest.raises(ParameterError, match=r"it has actuators \(1\); it has tendons \(1\)"):
         mass.simulator(pipeline="lean")
     limits = SoftLimits(*(np.zeros(1, dtype=np.int64) for _ in range(2)),
                         *(np.array([v]) for v in (-1.0, 1.0, 10.0, 1.0, 0.0)))

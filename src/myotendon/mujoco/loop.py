@@ -175,7 +175,7 @@ def lean_reasons(m: mujoco.MjModel) -> list[str]:
     for what, n in (("actuators", m.nu), ("activations", m.na), ("tendons", m.ntendon),
                     ("sensors", m.nsensor), ("flexes", m.nflex), ("plugins", m.nplugin)):
         if n:
-            out.append(f"it has {n} {what}")
+            out.append(f"it has {what} ({n})")
     for what, values in (("joint damping (dof_damping)", m.dof_damping),
                          ("joint stiffness (jnt_stiffness)", m.jnt_stiffness),
                          ("gravity compensation (body_gravcomp)", m.body_gravcomp)):
