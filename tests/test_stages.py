@@ -58,9 +58,16 @@ def test_lean_reasons_name_each_stage_a_model_needs():
     assert reasons == ["integrator is mjINT_RK4, not mjINT_EULER",
                        "it has joint damping (dof_damping)", "it has joint stiffness (jnt_stiffness)",
                        "it has fluid forces (option density or viscosity)", "mjENBL_ENERGY is enabled"]
-    fine = xml.replace('integrator="RK4" density="1"', "").replace(' energy="enable"', "")
-    assert lean_reasons(mujoco.MjModel.from_xml_string(
-        fine.replace(' damping="1" stiffness="2"', ""))) == []
+    fine = mujoco.MjModel.from_xml_string(
+        xml.replace('integrator="RK4" density="1"', "").replace(' energy="enable"', "")
+        .replace(' damping="1" stiffness="2"', ""))
+    assert lean_reasons(fine) == []
+    mujoco.set_mjcb_control(lambda m, d: None)
+    try:
+        assert lean_reasons(fine) == ["MuJoCo's mjcb_control callback is set"]
+    finally:
+        mujoco.set_mjcb_control(None)
+    assert lean_reasons(fine) == []
 
 
 # --- status -----------------------------------------------------------------------------------

@@ -49,7 +49,7 @@ import llvmlite.binding as llvm
 import mujoco
 from numba import types
 
-__all__ = ["LIBRARY", "mj_comPos", "mj_comVel", "mj_factorM", "mj_fullM", "mj_integratePos",
+__all__ = ["LIBRARY", "callbacks_set", "mj_comPos", "mj_comVel", "mj_factorM", "mj_fullM", "mj_integratePos",
            "mj_jacSite", "mj_kinematics", "mj_makeM", "mj_rne", "mj_solveM", "mj_solveM2", "mj_step",
            "mj_step1", "mj_step2", "mju_addToScl", "mju_sub", "timer_off"]
 
@@ -132,6 +132,17 @@ the caller passes them; then ``y' M^-1 y = x' x``."""
 
 
 _MJCB_TIME = ctypes.c_void_p.in_dll(ctypes.CDLL(str(LIBRARY)), "mjcb_time")
+
+
+def callbacks_set(names: tuple[str, ...] = ("mjcb_control", "mjcb_passive")) -> list[str]:
+    """Which of MuJoCo's global callbacks ``names`` are set now (``mujoco.set_mjcb_control``
+    ...): ``mj_step1`` calls ``mjcb_control`` and the passive stage ``mjcb_passive``.
+
+    >>> callbacks_set()
+    []
+    """
+    lib = ctypes.CDLL(str(LIBRARY))
+    return [n for n in names if ctypes.c_void_p.in_dll(lib, n).value is not None]
 _timer_lock = threading.Lock()
 _timer_users = 0
 _timer_saved: int | None = None

@@ -65,6 +65,7 @@ from myotendon._jit import kernel
 from myotendon.integrate import step_muscles
 from myotendon.meter import meter
 from myotendon.mujoco._capi import (
+    callbacks_set,
     mj_comPos,
     mj_comVel,
     mj_factorM,
@@ -157,8 +158,9 @@ def lean_reasons(m: mujoco.MjModel) -> list[str]:
     for a model whose forces all come as ``qfrc_applied`` (and gravity): no actuators, tendons,
     sensors, flexes or plugins, no passive forces (joint springs and damping, gravity
     compensation, fluid forces), contact and constraints disabled, energy and sleep off, and
-    MuJoCo's Euler integrator. ``xfrc_applied`` is not applied (the simulator refuses a run with
-    it set).
+    MuJoCo's Euler integrator, and neither ``mjcb_control`` nor ``mjcb_passive`` set (checked
+    now; set one later and the lean pipeline will not call it). ``xfrc_applied`` is not applied
+    (the simulator refuses a run with it set).
 
     >>> m = mujoco.MjModel.from_xml_string(
     ...     '<mujoco><worldbody><body><joint type="slide" damping="1"/><geom size="1"/></body>'
@@ -187,6 +189,7 @@ def lean_reasons(m: mujoco.MjModel) -> list[str]:
         bit = getattr(mujoco.mjtEnableBit, name, None)
         if bit is not None and m.opt.enableflags & bit:
             out.append(f"{name} is enabled")
+    out += [f"MuJoCo's {name} callback is set" for name in callbacks_set()]
     return out
 
 
