@@ -131,7 +131,8 @@ sqrtInvD, int n)``: half of ``mj_solveM``, ``x = sqrtInvD L'^-1 y`` for ``n`` ri
 the caller passes them; then ``y' M^-1 y = x' x``."""
 
 
-_MJCB_TIME = ctypes.c_void_p.in_dll(ctypes.CDLL(str(LIBRARY)), "mjcb_time")
+_LIB = ctypes.CDLL(str(LIBRARY))  # the same handle the mujoco package holds
+_MJCB_TIME = ctypes.c_void_p.in_dll(_LIB, "mjcb_time")
 
 
 def callbacks_set(names: tuple[str, ...] = ("mjcb_control", "mjcb_passive")) -> list[str]:
@@ -141,8 +142,7 @@ def callbacks_set(names: tuple[str, ...] = ("mjcb_control", "mjcb_passive")) -> 
     >>> callbacks_set()
     []
     """
-    lib = ctypes.CDLL(str(LIBRARY))
-    return [n for n in names if ctypes.c_void_p.in_dll(lib, n).value is not None]
+    return [n for n in names if ctypes.c_void_p.in_dll(_LIB, n).value is not None]
 _timer_lock = threading.Lock()
 _timer_users = 0
 _timer_saved: int | None = None

@@ -4,8 +4,8 @@ One step of :func:`myotendon.mujoco.loop.run_steps` from ``t_k`` to ``t_{k+1}`` 
 sequence (the scheme and why it is built so are in :mod:`myotendon.mujoco.loop`):
 
 1. **engine positions** -- ``mj_step1`` (or the lean pipeline's stages,
-   :func:`myotendon.mujoco.loop.engine_positions`); MuJoCo's warnings and a non-finite body state end the
-   run (:data:`DIVERGED`);
+   :func:`myotendon.mujoco.loop.engine_positions`); MuJoCo's warnings and a non-finite body
+   state end the run (:data:`DIVERGED`);
 2. **termination** -- :func:`check_termination`: a condition (a fall) ends the run cleanly
    (:data:`TERMINATED`);
 3. **sensors and control** -- :func:`control` writes the excitations held over the step;
@@ -364,7 +364,7 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
     for name, value in links.items():
         if value.shape != (n,):
             raise ParameterError(f"lever paths: {name} must have one entry per link ({n}), "
-                             f"got shape {value.shape}")
+                                 f"got shape {value.shape}")
     l_rest = np.array(l_rest, dtype=f)
     lever_at = np.zeros((n, 2))
     lever_at[:, 0] = np.nan  # no coordinate yet: the first forces stage computes its levers
