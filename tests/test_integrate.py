@@ -159,7 +159,7 @@ def test_implicit_at_zero_activation_is_spec_limit(vas, dt):
         v_ce = np.zeros(1)
         l_mtu = np.array([m.l_slack + slack_fibre * m.l_opt])
         advance(vas.packed, 0, METHODS["implicit"], dt, decay, np.zeros(1), l_mtu, l_mtu, a, l_ce, v_ce,
-                np.zeros((2, 1)))
+                start_history(METHODS["implicit"], dt, l_ce, v_ce))
         expected = max(l_mtu[0] - m.l_slack, l_ce0 * m.l_opt - m.v_max * m.l_opt * dt, (1 - m.w) * m.l_opt)
         assert l_ce[0] == pytest.approx(expected, rel=1e-14), (l_ce0, slack_fibre)
         assert v_ce[0] == pytest.approx((expected - l_ce0 * m.l_opt) / dt, rel=1e-9, abs=1e-12)
@@ -174,7 +174,8 @@ def test_advance_updates_state_in_place_and_only_its_muscles(gh2010):
     u = np.full(7, 0.01)
     u[3] = 1.0   # only VAS is excited
     decay = activation_decay(gh2010.packed, 1e-3)
-    advance(gh2010.packed, 0, METHODS["implicit"], 1e-3, decay, u, l_mtu, l_mtu, a, l_ce, v_ce, np.zeros((2, 7)))
+    advance(gh2010.packed, 0, METHODS["implicit"], 1e-3, decay, u, l_mtu, l_mtu, a, l_ce, v_ce,
+            start_history(METHODS["implicit"], 1e-3, l_ce, v_ce))
     assert (id(a), id(l_ce), id(v_ce)) == ids
     assert a[3] == pytest.approx(1.0 - 0.99 * math.exp(-0.1), rel=1e-14)
     assert l_ce[3] < l_before[3] and v_ce[3] < 0
@@ -273,6 +274,59 @@ def test_loop_over_muscles_compiles_to_simd(gh2010, method, form):
     assert np.all(np.isfinite(v_ce)) and np.all(v_ce < 0.0)
 
 
+def test_implicit_simd_passes_compile_to_simd(gh2010):
+    # advance_implicit calls its two SIMD passes as kernels of their own (their arrays marked as
+    # not sharing memory): each must be vector code, read from a fresh, uncached compile
+    import re
+
+    import numba
+
+    from myotendon import integrate
+    from myotendon._jit import FASTMATH, NOALIAS
+
+    if not NOALIAS:
+        pytest.skip("this Numba has no noalias option: the passes compile, scalar")
+    n, dt = len(gh2010), 1e-3
+    l_mtu = gh2010.l_opt + gh2010.l_slack
+    a = np.full(n, 0.5)
+    l_ce, v_ce = equilibrium(gh2010, l_mtu, a), np.zeros(n)
+    rows = list(start_history(METHODS["implicit"], dt, l_ce, v_ce))
+    opts = dict(cache=False, fastmath=set(FASTMATH), error_model="numpy", _nrt=False, **NOALIAS)
+    first = numba.njit(**opts)(integrate._simd_pass_1.py_func)
+    second = numba.njit(**opts)(integrate._simd_pass_2.py_func)
+    first(gh2010.packed, dt, activation_decay(gh2010.packed, dt), np.ones(n), l_mtu, a, l_ce,
+          v_ce, *rows)
+    second(gh2010.packed, dt, l_mtu, a, l_ce, v_ce, *rows, 0, n)
+    for f in (first, second):
+        ir = f.inspect_llvm(f.signatures[0])
+        assert re.search(r"fdiv [a-z ]*<\d+ x double>", ir), f"{f.py_func.__name__} is scalar"
+
+
+def test_implicit_with_a_short_history_takes_the_scalar_path_to_the_same_bits(gh2010):
+    # a history of two rows (as before the SIMD passes' scratch) must not be written past
+    from myotendon.params import MuscleSet
+
+    ms = MuscleSet([m.replace(name=f"{m.name}{j}") for j in range(3) for m in gh2010])
+    n, dt = len(ms), 1e-3
+    l_mtu = ms.l_opt + ms.l_slack
+    a0 = np.full(n, 0.05)
+    l_ce0, v_ce0 = equilibrium(ms, l_mtu, a0), np.zeros(n)
+    decay = activation_decay(ms.packed, dt)
+    code = METHODS["implicit"]
+    runs = []
+    for rows in (None, 2):
+        a, l_ce, v_ce = a0.copy(), l_ce0.copy(), v_ce0.copy()
+        history = start_history(code, dt, l_ce, v_ce)
+        history = history if rows is None else history[:rows].copy()
+        for k in range(50):
+            u = np.full(n, 1.0 if k < 25 else 0.0)
+            advance(ms.packed, 0, code, dt, decay, u, l_mtu, l_mtu * (1 - 1e-3 * k), a, l_ce, v_ce,
+                    history)
+        runs.append((l_ce, v_ce, a))
+    for full, short in zip(*runs):
+        assert np.array_equal(full, short)
+
+
 @pytest.mark.parametrize("method", ["euler", "rk4", "implicit"])
 def test_a_muscle_result_does_not_depend_on_its_neighbours(gh2010, method):
     # In a set, most muscles run in the SIMD body of the loop and the last few in its scalar
@@ -292,9 +346,10 @@ def test_a_muscle_result_does_not_depend_on_its_neighbours(gh2010, method):
 
 
 def test_implicit_simd_pass_gives_the_scalar_solver_bits(gh2010):
-    # advance_implicit runs three Newton iterations for all muscles in a vectorized pass and
-    # finishes the rest with implicit_l_ce; a muscle's new length must not depend on which
-    # path it took, and must be the scalar solver's to the last bit
+    # advance_implicit runs two, then (where a muscle is open) a third Newton iteration for all
+    # muscles in vectorized passes and solves the rest again with implicit_l_ce; a muscle's
+    # new length must not depend on which path it took, and must be the scalar solver's to the
+    # last bit
     from myotendon.integrate import implicit_l_ce
     from myotendon.params import MuscleSet
 

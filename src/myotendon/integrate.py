@@ -39,13 +39,15 @@ from typing import Callable, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from myotendon._jit import kernel, seam
+from myotendon._jit import NOALIAS, kernel, seam
 from myotendon.activation import activation_decay, activation_rate, activation_step
 from myotendon.mtu import (
     GEYER2003,
     GH2010,
     L_CE_MIN_NORM,
+    STEP_Q_TOL,
     STEP_R_TOL,
+    _MAX_IT,
     _X_TOL,
     balance_residual,
     newton_iteration,
@@ -164,56 +166,158 @@ def implicit_l_ce(p, i, form, dt, a_new, l_ce, v_guess, l_mtu_new):
     if closed != 0:
         return _floor(p, i, lo if closed < 0 else hi)
     x, _, _ = solve_balance(p, i, form, l_mtu_new, a_new, l_ce, inv_h, lo, hi, l_ce + v_guess * dt,
-                            STEP_R_TOL)
+                            STEP_R_TOL, STEP_Q_TOL)
     return _floor(p, i, x)
 
 
 @kernel(inline="always")
 def _open_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, x_tol, done, result, x, lo, hi, dx_old):
     """:func:`myotendon.mtu.newton_iteration` at the implicit step's tolerance for a muscle of
-    the SIMD pass; one already ``done`` keeps its ``result`` (the others' are computed anyway)."""
+    the SIMD pass; one already ``done`` keeps its ``result`` (the others' are computed anyway;
+    its iterate goes on, unused)."""
     ok, res, x, lo, hi, dx_old = newton_iteration(
-        p, i, form, l_mtu, a, l_ce_old, inv_h, STEP_R_TOL, x_tol, x, lo, hi, dx_old)
+        p, i, form, l_mtu, a, l_ce_old, inv_h, STEP_R_TOL, x_tol, STEP_Q_TOL * p[P_L_OPT, i], x,
+        lo, hi, dx_old)
     return done | ok, result if done else res, x, lo, hi, dx_old
 
 
 @kernel(inline="always")
-def _implicit_newton_pass(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
-    """The first pass of :func:`advance_implicit` for ``gh2010`` (``form == GH2010``, a constant
-    here); returns the number of muscles left open."""
-    n_open = 0  # an integer: a float sum could not be vectorized without reassociation
-    for i in range(a.shape[0]):
-        a_new = activation_step(u[i], a[i], decay, i)
-        l_old = l_ce[i]
-        v_old = v_ce[i]
-        v_back = history[0, i]
-        l_mtu_i = l_mtu_new[i]
-        lo, hi, inv_h, closed = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
-        x_tol = _X_TOL * p[P_L_OPT, i]
-        x, dx_old = newton_start(lo, hi, l_old + (2.0 * v_old - v_back) * dt)
-        done = closed != 0
-        result = lo if closed < 0 else hi
-        # written out, not a loop: the vectorizer only takes innermost loops
+def _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, a, l_ce, v_ce, history_0, open_):
+    """The end of a SIMD pass for muscle ``i``: a ``done`` muscle takes its new length and
+    velocity; an open one keeps its state for the next pass (its activation is already new)."""
+    l_new = _floor(p, i, result)
+    open_[i] = 0.0 if done else 1.0
+    a[i] = a_new
+    l_ce[i] = l_new if done else l_old
+    v_ce[i] = (l_new - l_old) / dt if done else v_old
+    history_0[i] = v_old if done else v_back
+
+
+@kernel(inline="always")
+def _first_iterations(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s,
+                      hi_s, dx_s, i):
+    """The first SIMD pass of :func:`advance_implicit` for muscle ``i`` (``gh2010``): the new
+    activation and two Newton iterations; an open muscle leaves its iterate, bracket and last
+    step in ``x_s``, ``lo_s``, ``hi_s``, ``dx_s`` for the second."""
+    a_new = activation_step(u[i], a[i], decay, i)
+    l_old = l_ce[i]
+    v_old = v_ce[i]
+    v_back = history_0[i]
+    l_mtu_i = l_mtu_new[i]
+    lo, hi, inv_h, closed = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
+    x_tol = _X_TOL * p[P_L_OPT, i]
+    x, dx_old = newton_start(lo, hi, l_old + (2.0 * v_old - v_back) * dt)
+    done = closed != 0
+    result = lo if closed < 0 else hi
+    # written out, not a loop: the vectorizer only takes innermost loops
+    done, result, x, lo, hi, dx_old = _open_iteration(
+        p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
+    done, result, x, lo, hi, dx_old = _open_iteration(
+        p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
+    x_s[i] = x
+    lo_s[i] = lo
+    hi_s[i] = hi
+    dx_s[i] = dx_old
+    _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, a, l_ce, v_ce, history_0, open_)
+
+
+@kernel(inline="always")
+def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s, dx_s, i):
+    """One more Newton iteration of muscle ``i`` from the iterate, bracket and last step a pass
+    left in ``x_s``, ``lo_s``, ``hi_s``, ``dx_s``, which it leaves there in turn; a muscle that
+    is done (before or now) commits, like :func:`_commit`."""
+    done = open_[i] == 0.0
+    a_new = a[i]
+    l_old = l_ce[i]
+    v_old = v_ce[i]
+    v_back = history_0[i]
+    l_mtu_i = l_mtu_new[i]
+    _, _, inv_h, _ = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
+    x_tol = _X_TOL * p[P_L_OPT, i]
+    done_now, result, x, lo, hi, dx_old = _open_iteration(
+        p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, False, 0.0, x_s[i], lo_s[i], hi_s[i],
+        dx_s[i])
+    x_s[i] = x
+    lo_s[i] = lo
+    hi_s[i] = hi
+    dx_s[i] = dx_old
+    # a muscle done before writes back what it has: its length, velocity and history are final
+    open_[i] = 0.0 if done | done_now else 1.0
+    l_new = _floor(p, i, result)
+    l_ce[i] = l_old if done else (l_new if done_now else l_old)
+    v_ce[i] = v_old if done else ((l_new - l_old) / dt if done_now else v_old)
+    history_0[i] = v_back if done else (v_old if done_now else v_back)
+
+
+# The SIMD passes are kernels of their own over 1-D arrays marked as not sharing memory
+# (NOALIAS; the rows of ``history`` are separate arrays to them): with the iterates stored
+# between the passes LLVM vectorizes the loops only so, since it would otherwise have to check
+# every pair of arrays at run time, and gives up ("too many memory checks needed").
+
+
+@kernel(inline="always")
+def _open_span(open_, start, stop):
+    """The first and last index in ``[start, stop)`` of a muscle left open (``open_[i] != 0``);
+    ``(stop, -1)`` when none is."""
+    # integer min and max: reductions the vectorizer takes
+    first = stop
+    last = -1
+    for i in range(start, stop):
+        is_open = open_[i] != 0.0
+        first = min(first, i if is_open else stop)
+        last = max(last, i if is_open else -1)
+    return first, last
+
+
+@kernel(_nrt=False, **NOALIAS)
+def _simd_pass_1(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s,
+                 dx_s):
+    """:func:`_first_iterations` of every muscle; returns the span of those left open
+    (:func:`_open_span`)."""
+    n = a.shape[0]
+    for i in range(n):
+        _first_iterations(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s,
+                          lo_s, hi_s, dx_s, i)
+    return _open_span(open_, 0, n)
+
+
+@kernel(_nrt=False, **NOALIAS)
+def _simd_pass_2(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s, dx_s,
+                 start, stop):
+    """:func:`_next_iteration` of the muscles ``start`` to ``stop - 1``; returns the span of
+    those left open (:func:`_open_span`)."""
+    for i in range(start, stop):
+        # an unsigned index: a signed one that does not start at 0 might be negative, and
+        # Numba's wrap-around of negative indices keeps the loop scalar
+        _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s,
+                        dx_s, np.uint64(i))
+    return _open_span(open_, start, stop)
+
+
+@kernel(inline="always")
+def _finish_open(p, dt, i, l_mtu_new, a_new, l_old, history):
+    """The fibre length [m] of muscle ``i`` left open by the SIMD passes: Newton goes on from
+    the iterate, bracket and last step they left in ``history[2:6]``, as
+    :func:`myotendon.mtu.solve_balance` would (up to its iteration limit, then its last
+    iterate)."""
+    _, _, inv_h, _ = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_new)
+    x_tol = _X_TOL * p[P_L_OPT, i]
+    x, lo, hi, dx_old = history[2, i], history[3, i], history[4, i], history[5, i]
+    result = x
+    for _ in range(_MAX_IT):
         done, result, x, lo, hi, dx_old = _open_iteration(
-            p, i, form, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
-        done, result, x, lo, hi, dx_old = _open_iteration(
-            p, i, form, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
-        done, result, x, lo, hi, dx_old = _open_iteration(
-            p, i, form, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
-        l_new = _floor(p, i, result)
-        # an open muscle keeps its state for the second pass (its activation is already new)
-        history[1, i] = 0.0 if done else 1.0
-        n_open += 0 if done else 1
-        a[i] = a_new
-        l_ce[i] = l_new if done else l_old
-        v_ce[i] = (l_new - l_old) / dt if done else v_old
-        history[0, i] = v_old if done else v_back
-    return n_open
+            p, i, GH2010, l_mtu_new, a_new, l_old, inv_h, x_tol, False, 0.0, x, lo, hi, dx_old)
+        if done:
+            return _floor(p, i, result)
+    return _floor(p, i, x)
 
 
 IMPLICIT_SIMD_MIN_MUSCLES = 4
-"""Fewer muscles than this skip the SIMD pass of :func:`advance_implicit`: they fill no vector,
+"""Fewer muscles than this skip the SIMD passes of :func:`advance_implicit`: they fill no vector,
 and the scalar solver, which stops as soon as a muscle converges, is faster for them."""
+
+IMPLICIT_HISTORY_ROWS = 6
+"""Rows of the implicit step's ``history``: the velocity one step back, then scratch."""
 
 
 @kernel(inline="always")
@@ -224,30 +328,52 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     this ``dt``. ``history[0]`` [m/s] is the velocity one step back: Newton starts from the linear
     extrapolation ``2 v_ce - v_prev``, which in the step-excitation test saves a fifth of the
     balance evaluations (2.3 instead of 2.9 a step in transients); it is only a guess, the
-    bracket keeps every step safe. ``history[1]`` is scratch.
+    bracket keeps every step safe. ``history[1:6]`` is scratch (:data:`IMPLICIT_HISTORY_ROWS`);
+    a ``history`` of fewer rows takes the scalar path alone.
 
-    Two passes (``gh2010``): the first runs three Newton iterations (2.3 are needed on average
-    in transients) for every muscle in a loop LLVM vectorizes, with the :func:`myotendon.mtu.newton_iteration`
-    that :func:`myotendon.mtu.solve_balance` runs, so the lengths are the same bits
-    (``tests/test_integrate.py``); the second finishes the muscles still open
-    (``history[1] = 1``) with :func:`implicit_l_ce`. ``geyer2003``, whose bracket takes two more
-    balance evaluations, and sets of fewer than :data:`IMPLICIT_SIMD_MIN_MUSCLES` go through the
-    second pass alone.
+    ``gh2010``: the first Newton iterations run for every muscle in loops LLVM vectorizes, with
+    the :func:`myotendon.mtu.newton_iteration` that :func:`myotendon.mtu.solve_balance` runs:
+    two in a first pass, and a third in a second pass only when a muscle is still open after
+    two (in a walk about three steps in four: 2.3 iterations are needed on average), over the
+    groups of four muscles from the first open one to the last; the
+    muscles still open after three (``history[1] = 1``) are solved again from the start with
+    :func:`implicit_l_ce`, so that a length is always the result of one solve, the same bits
+    (``tests/test_integrate.py``). They restart rather than go on from the third iterate:
+    vector and scalar code of the same iteration may round differently in the last bit (the
+    fused multiply-adds LLVM forms differ), and a muscle's length would then depend on which
+    pass finished it. ``geyer2003``, whose bracket takes two more balance evaluations, and
+    sets of fewer than :data:`IMPLICIT_SIMD_MIN_MUSCLES` go through :func:`implicit_l_ce`
+    alone, started from the same guess.
     """
-    if form == GH2010 and a.shape[0] >= IMPLICIT_SIMD_MIN_MUSCLES:
-        if _implicit_newton_pass(p, GH2010, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history) == 0:
+    # a history of two rows (before the scratch grew) takes the scalar path: never a write past it
+    if (form == GH2010 and a.shape[0] >= IMPLICIT_SIMD_MIN_MUSCLES
+            and history.shape[0] >= IMPLICIT_HISTORY_ROWS):
+        n = a.shape[0]
+        first, last = _simd_pass_1(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history[0],
+                                   history[1], history[2], history[3], history[4], history[5])
+        if last < 0:
             return
-    else:
-        for i in range(a.shape[0]):
-            a[i] = activation_step(u[i], a[i], decay, i)
-            history[1, i] = 1.0
+        # the third iteration for the groups of four from the first open muscle's to the last's:
+        # each muscle stays in the lane (or the scalar remainder) it has in the first pass
+        start = (first >> 2) << 2
+        stop = min(n, ((last >> 2) + 1) << 2)
+        first, last = _simd_pass_2(p, dt, l_mtu_new, a, l_ce, v_ce, history[0], history[1],
+                                   history[2], history[3], history[4], history[5], start, stop)
+        for i in range(first, last + 1):
+            if history[1, i] != 0.0:
+                l_new = _finish_open(p, dt, i, l_mtu_new[i], a[i], l_ce[i], history)
+                history[0, i] = v_ce[i]
+                v_ce[i] = (l_new - l_ce[i]) / dt
+                l_ce[i] = l_new
+        return
     for i in range(a.shape[0]):
-        if history[1, i] != 0.0:
-            v_guess = 2.0 * v_ce[i] - history[0, i]
-            l_new = implicit_l_ce(p, i, form, dt, a[i], l_ce[i], v_guess, l_mtu_new[i])
-            history[0, i] = v_ce[i]
-            v_ce[i] = (l_new - l_ce[i]) / dt
-            l_ce[i] = l_new
+        a_new = activation_step(u[i], a[i], decay, i)
+        v_guess = 2.0 * v_ce[i] - history[0, i]
+        l_new = implicit_l_ce(p, i, form, dt, a_new, l_ce[i], v_guess, l_mtu_new[i])
+        history[0, i] = v_ce[i]
+        v_ce[i] = (l_new - l_ce[i]) / dt
+        l_ce[i] = l_new
+        a[i] = a_new
 
 
 @kernel(inline="always")
@@ -270,9 +396,9 @@ def advance(p, form, method, dt, decay, u, l_mtu, l_mtu_new, a, l_ce, v_ce, hist
 
     ``u`` is held over the step; ``l_mtu`` and ``l_mtu_new`` are the lengths [m] at its start
     and end; ``decay = activation_decay(p, dt)``. The state arrays are updated in place, and so
-    is ``history``, the ``(2, n)`` array of the past a method keeps (row 0, BDF2: the fibre
-    length one step back; implicit: the velocity one step back, for its Newton guess; row 1: the
-    implicit step's scratch; unused by the explicit methods): start it with
+    is ``history``, the ``(rows, n)`` array of the past a method keeps (row 0, BDF2: the fibre
+    length one step back; implicit: the velocity one step back, for its Newton guess; rows 1-5:
+    the implicit step's scratch; unused by the explicit methods): start it with
     :func:`start_history`.
 
     >>> import numpy as np
@@ -302,11 +428,11 @@ def advance(p, form, method, dt, decay, u, l_mtu, l_mtu_new, a, l_ce, v_ce, hist
 
 def start_history(method: int, dt: float, l_ce: NDArray[np.float64],
                   v_ce: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The ``history`` array :func:`advance` starts from, shape ``(2, n)``: row 0 for BDF2 the
-    fibre length one step back, ``l_ce - v_ce dt``, for the others the velocity one step back,
-    taken equal to ``v_ce`` (a state at rest has been at rest); row 1 is the implicit step's
-    scratch."""
-    history = np.zeros((2, np.shape(l_ce)[0]))
+    """The ``history`` array :func:`advance` starts from, shape ``(2, n)``, for ``IMPLICIT``
+    ``(IMPLICIT_HISTORY_ROWS, n)``: row 0 for BDF2 the fibre length one step back,
+    ``l_ce - v_ce dt``, for the others the velocity one step back, taken equal to ``v_ce`` (a
+    state at rest has been at rest); the implicit step's scratch below it."""
+    history = np.zeros((IMPLICIT_HISTORY_ROWS if method == IMPLICIT else 2, np.shape(l_ce)[0]))
     history[0] = l_ce - v_ce * dt if method == BDF2 else v_ce
     return history
 
@@ -350,7 +476,7 @@ class MethodSpec:
 
     >>> spec = SPECS["implicit"]
     >>> spec.history(1e-3, np.array([0.1]), np.array([0.0])).shape
-    (2, 1)
+    (6, 1)
     """
 
     name: str

@@ -97,6 +97,14 @@ _X_TOL = 1e-10
 """Newton step [l_opt] after which the updated length is accepted. Newton converges
 quadratically, so the length is then exact to ~1e-20 l_opt; where the root sits at the kink of
 f_V at v = 0 it is linear there, and the residual left is below 1e-7 F_max at dt = 1 ms."""
+STEP_Q_TOL = 1e-7
+"""Newton step [l_opt] below which an implicit step takes the Newton point without evaluating
+the balance there (:func:`newton_iteration`'s ``q_tol``), when the step stays on one side of
+the kink of f_V at v = 0. There the balance is smooth (its other elements have a bounded second
+derivative), Newton converges quadratically, and the point is within about
+``|R''| / (2 |R'|) step^2`` of the root: over the 70,000 muscle-steps of a 6 s walk at most
+6e-11 l_opt from the root the strict test (:data:`_X_TOL`) finds. It saves one balance
+evaluation in most steps (docs/walker.md §12)."""
 
 
 def formulation_code(formulation: str) -> int:
@@ -251,12 +259,15 @@ def newton_start(lo, hi, x0):
 
 
 @kernel(inline="always")
-def newton_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, x, lo, hi, dx_old):
+def newton_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, q_tol, x, lo, hi,
+                     dx_old):
     """One safeguarded Newton iteration for ``R(l_ce) = 0`` on ``R(lo) > 0 >= R(hi)``.
 
     Returns ``(done, result, x, lo, hi, dx_old)``: the residual at ``x`` narrows the bracket;
     ``x`` is the answer when ``|R| <= r_tol`` with a Newton step below ``x_tol`` [m], ``hi`` when
-    the bracket is narrower than ``x_tol``, the Newton point when its step is below ``x_tol``;
+    the bracket is narrower than ``x_tol``, the Newton point when its step is below ``x_tol``,
+    or below ``q_tol`` [m] without crossing ``l_ce_old`` (the kink of f_V at v = 0, where
+    Newton is only linear; ``q_tol = 0`` turns this off, see :data:`STEP_Q_TOL`);
     otherwise the next iterate is the Newton point, or the bracket's middle where that leaves the
     bracket or shrinks it too slowly. Written with selects rather than early returns, so that a
     fixed number of iterations over many muscles vectorizes (:func:`myotendon.integrate.
@@ -276,17 +287,20 @@ def newton_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, x, lo,
     newton_ok = (lo < x_newton) & (x_newton < hi) & (step <= 0.5 * dx_old)
     # a Newton step this small leaves a residual far below any r_tol's purpose
     small_step = newton_ok & (step <= x_tol)
+    # quadratic convergence on a smooth branch: the Newton point is within ~C step^2 of the root
+    quadratic = newton_ok & (step <= q_tol) & ((x_newton - l_ce_old) * (x - l_ce_old) > 0.0)
     result = x if small_r else (hi if narrow else x_newton)
     x_next = x_newton if newton_ok else 0.5 * (lo + hi)
-    return small_r | narrow | small_step, result, x_next, lo, hi, abs(x_next - x)
+    return small_r | narrow | small_step | quadratic, result, x_next, lo, hi, abs(x_next - x)
 
 
 @kernel
-def solve_balance(p, i, form, l_mtu, a, l_ce_old, inv_h, lo, hi, x0, r_tol):
+def solve_balance(p, i, form, l_mtu, a, l_ce_old, inv_h, lo, hi, x0, r_tol, q_tol):
     """Safeguarded Newton for ``R(l_ce) = 0`` on a bracket with ``R(lo) > 0 >= R(hi)``.
 
-    Converged when ``|R| <= r_tol`` (F_max units) or the Newton step falls below ``_X_TOL``
-    (see :func:`newton_iteration`, of which this runs up to ``_MAX_IT``).
+    Converged when ``|R| <= r_tol`` (F_max units) or the Newton step falls below ``_X_TOL``, or
+    below ``q_tol`` [l_opt] on a smooth branch (see :func:`newton_iteration`, of which this runs
+    up to ``_MAX_IT``; ``q_tol = 0`` for the strict tests alone).
 
     Newton steps that leave the bracket or shrink it too slowly are replaced by bisection, so
     it always converges; of several roots it finds the one at the lowest sign change when the
@@ -295,9 +309,10 @@ def solve_balance(p, i, form, l_mtu, a, l_ce_old, inv_h, lo, hi, x0, r_tol):
     """
     x, dx_old = newton_start(lo, hi, x0)
     x_tol = _X_TOL * p[P_L_OPT, i]
+    q_m = q_tol * p[P_L_OPT, i]
     for it in range(1, _MAX_IT + 1):
         done, result, x, lo, hi, dx_old = newton_iteration(
-            p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, x, lo, hi, dx_old)
+            p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, q_m, x, lo, hi, dx_old)
         if done:
             return result, it, EQ_OK
     return x, _MAX_IT, EQ_MAX_ITER
@@ -323,7 +338,8 @@ def equilibrium_kernel(p, i, form, l_mtu, a):
     r_hi, _ = balance_residual(p, i, form, l_mtu, a, hi, hi, 0.0)
     if r_hi == 0.0:
         return hi, 0, EQ_OK
-    return solve_balance(p, i, form, l_mtu, a, 0.0, 0.0, lo, hi, min(max(l_opt, lo), hi), EQ_R_TOL)
+    return solve_balance(p, i, form, l_mtu, a, 0.0, 0.0, lo, hi, min(max(l_opt, lo), hi), EQ_R_TOL,
+                         0.0)
 
 
 # --- public, validated, broadcasting -----------------------------------------------------------

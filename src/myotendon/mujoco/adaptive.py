@@ -299,7 +299,7 @@ def _fibre_stage(p, i, form, hg, a_i, known_l, v_guess, l_mtu):
         x, it = (lo if closed < 0 else hi), 0
     else:
         x, it, _ = solve_balance(p, i, form, l_mtu, a_i, known_l, inv_h, lo, hi,
-                                 known_l + v_guess * hg, STEP_R_TOL)
+                                 known_l + v_guess * hg, STEP_R_TOL, 0.0)
     return max(x, L_CE_MIN_NORM * p[P_L_OPT, i]), it
 
 
