@@ -212,8 +212,6 @@ def _first_iterations(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open
     # written out, not a loop: the vectorizer only takes innermost loops
     done, result, x, lo, hi, dx_old = _open_iteration(
         p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
-    done, result, x, lo, hi, dx_old = _open_iteration(
-        p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
     x_s[i] = x
     lo_s[i] = lo
     hi_s[i] = hi
@@ -312,6 +310,8 @@ def _finish_open(p, dt, i, l_mtu_new, a_new, l_old, history):
     return _floor(p, i, x)
 
 
+IMPLICIT_SIMD_PASSES = 3
+
 IMPLICIT_SIMD_MIN_MUSCLES = 4
 """Fewer muscles than this skip the SIMD passes of :func:`advance_implicit`: they fill no vector,
 and the scalar solver, which stops as soon as a muscle converges, is faster for them."""
@@ -351,14 +351,16 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
         n = a.shape[0]
         first, last = _simd_pass_1(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history[0],
                                    history[1], history[2], history[3], history[4], history[5])
-        if last < 0:
-            return
-        # the third iteration for the groups of four from the first open muscle's to the last's:
-        # each muscle stays in the lane (or the scalar remainder) it has in the first pass
-        start = (first >> 2) << 2
-        stop = min(n, ((last >> 2) + 1) << 2)
-        first, last = _simd_pass_2(p, dt, l_mtu_new, a, l_ce, v_ce, history[0], history[1],
-                                   history[2], history[3], history[4], history[5], start, stop)
+        for _ in range(IMPLICIT_SIMD_PASSES - 1):
+            if last < 0:
+                return
+            # the groups of four from the first open muscle's to the last's: each muscle stays
+            # in the lane (or the scalar remainder) it has in the first pass
+            start = (first >> 2) << 2
+            stop = min(n, ((last >> 2) + 1) << 2)
+            first, last = _simd_pass_2(p, dt, l_mtu_new, a, l_ce, v_ce, history[0], history[1],
+                                       history[2], history[3], history[4], history[5], start,
+                                       stop)
         for i in range(first, last + 1):
             if history[1, i] != 0.0:
                 l_new = _finish_open(p, dt, i, l_mtu_new[i], a[i], l_ce[i], history)
