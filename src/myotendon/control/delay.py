@@ -11,6 +11,9 @@ when it is continued) remembers it once.
 >>> line = new_delay_line(lag=2, n=1, fill=np.array([0.0]))
 >>> [float(delay_put_get(line, k, 0, float(k))) for k in range(5)]
 [0.0, 0.0, 0.0, 1.0, 2.0]
+
+:func:`delay_line_step` does the same for all of a line's signals at once, with the ring
+buffer's two rows found once (an integer division each) rather than per signal.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from numpy.typing import NDArray
 from myotendon._jit import kernel
 from myotendon.errors import ParameterError
 
-__all__ = ["DelayLine", "delay_put_get", "delay_steps", "new_delay_line"]
+__all__ = ["DelayLine", "delay_line_step", "delay_put_get", "delay_steps", "new_delay_line"]
 
 
 class DelayLine(NamedTuple):
@@ -57,10 +60,31 @@ def new_delay_line(lag: int, n: int, fill: NDArray[np.float64]) -> DelayLine:
 
 
 @kernel(inline="always")
+def delay_rows(line, k):
+    """The rows of step ``k`` and of step ``k - lag`` in ``line``'s ring buffer."""
+    slots = line.buffer.shape[0]
+    return k % slots, (k - line.lag) % slots
+
+
+@kernel(inline="always")
+def _put_get(line, put, get, j, value):
+    old = line.buffer[get, j]  # another row than put's unless lag == 0
+    line.buffer[put, j] = value
+    return value if line.lag == 0 else old
+
+
+@kernel(inline="always")
 def delay_put_get(line, k, j, value):
     """Write signal ``j``'s sample of step ``k`` and return its sample of step ``k - lag``
     (samples before the start are the fill value)."""
-    slots = line.buffer.shape[0]
-    old = line.buffer[(k - line.lag) % slots, j]  # another row than k's unless lag == 0
-    line.buffer[k % slots, j] = value
-    return value if line.lag == 0 else old
+    put, get = delay_rows(line, k)
+    return _put_get(line, put, get, j, value)
+
+
+@kernel(inline="always")
+def delay_line_step(line, k, values, out):
+    """:func:`delay_put_get` of every signal ``j`` of ``line``: ``values[j]`` written as step
+    ``k``'s sample, ``out[j]`` the sample of step ``k - lag``."""
+    put, get = delay_rows(line, k)
+    for j in range(values.shape[0]):
+        out[j] = _put_get(line, put, get, j, values[j])

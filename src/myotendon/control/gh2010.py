@@ -65,7 +65,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from myotendon._jit import kernel
-from myotendon.control.delay import DelayLine, delay_put_get, delay_steps, new_delay_line
+from myotendon.control.delay import DelayLine, delay_line_step, delay_steps, new_delay_line
 from myotendon.errors import ParameterError
 from myotendon.mtu import tension
 from myotendon.mujoco.controllers import CompiledController, ControlContext
@@ -317,12 +317,9 @@ def _gh2010(ctrl, k, engine, muscles, state):
             ctrl.mem0[4 * leg + _M_STANCE] = s10[4 * leg + 3]
             ctrl.mem0[4 * leg + _M_THETA_TO] = s5[10]
         ctrl.primed[0] = 1
-    for j in range(6):
-        d20[j] = delay_put_get(ctrl.line20, k, j, s20[j])
-    for j in range(8):
-        d10[j] = delay_put_get(ctrl.line10, k, j, s10[j])
-    for j in range(12):
-        d5[j] = delay_put_get(ctrl.line5, k, j, s5[j])
+    delay_line_step(ctrl.line20, k, s20, d20)
+    delay_line_step(ctrl.line10, k, s10, d10)
+    delay_line_step(ctrl.line5, k, s5, d5)
     g = ctrl.gains
     theta = d5[10]
     theta_dot = d5[11]
