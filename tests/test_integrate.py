@@ -345,11 +345,11 @@ def test_a_muscle_result_does_not_depend_on_its_neighbours(gh2010, method):
         assert np.array_equal(alone.l_ce[:, 0], together.l_ce[:, i])
 
 
-def test_implicit_simd_pass_gives_the_scalar_solver_bits(gh2010):
-    # advance_implicit runs two, then (where a muscle is open) a third Newton iteration for all
-    # muscles in vectorized passes and solves the rest again with implicit_l_ce; a muscle's
-    # new length must not depend on which path it took, and must be the scalar solver's to the
-    # last bit
+def test_implicit_simd_passes_agree_with_the_scalar_solver(gh2010):
+    # advance_implicit runs Newton iterations for all muscles in vectorized passes and finishes
+    # the ones still open in scalar code from where the passes left them; a muscle's new length
+    # is the scalar solver's (implicit_l_ce) to the solve's tolerance (the two may round a fused
+    # multiply-add differently, and then accept one iteration apart)
     from myotendon.integrate import implicit_l_ce
     from myotendon.params import MuscleSet
 
@@ -374,6 +374,6 @@ def test_implicit_simd_pass_gives_the_scalar_solver_bits(gh2010):
         for i in range(n):
             guess = 2.0 * v_ce[i] - history[0, i]
             expected = implicit_l_ce(ms.packed, i, form, dt, a[i], l_ce[i], guess, l_new[i])
-            assert l[i] == expected, (form, i)
+            assert abs(l[i] - expected) <= 1e-10 * ms.l_opt[i], (form, i)
         assert np.array_equal(h[0], v_ce)
         assert np.allclose(v, (l - l_ce) / dt, rtol=1e-14, atol=0.0)

@@ -194,11 +194,11 @@ def _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, a, l_ce, v_ce, 
 
 
 @kernel(inline="always")
-def _first_iterations(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s,
+def _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s,
                       hi_s, dx_s, i):
     """The first SIMD pass of :func:`advance_implicit` for muscle ``i`` (``gh2010``): the new
-    activation and two Newton iterations; an open muscle leaves its iterate, bracket and last
-    step in ``x_s``, ``lo_s``, ``hi_s``, ``dx_s`` for the second."""
+    activation and one Newton iteration; an open muscle leaves its iterate, bracket and last
+    step in ``x_s``, ``lo_s``, ``hi_s``, ``dx_s`` for the next."""
     a_new = activation_step(u[i], a[i], decay, i)
     l_old = l_ce[i]
     v_old = v_ce[i]
@@ -209,7 +209,6 @@ def _first_iterations(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open
     x, dx_old = newton_start(lo, hi, l_old + (2.0 * v_old - v_back) * dt)
     done = closed != 0
     result = lo if closed < 0 else hi
-    # written out, not a loop: the vectorizer only takes innermost loops
     done, result, x, lo, hi, dx_old = _open_iteration(
         p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
     x_s[i] = x
@@ -270,11 +269,11 @@ def _open_span(open_, start, stop):
 @kernel(_nrt=False, **NOALIAS)
 def _simd_pass_1(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s,
                  dx_s):
-    """:func:`_first_iterations` of every muscle; returns the span of those left open
+    """:func:`_first_iteration` of every muscle; returns the span of those left open
     (:func:`_open_span`)."""
     n = a.shape[0]
     for i in range(n):
-        _first_iterations(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s,
+        _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s,
                           lo_s, hi_s, dx_s, i)
     return _open_span(open_, 0, n)
 
@@ -311,6 +310,8 @@ def _finish_open(p, dt, i, l_mtu_new, a_new, l_old, history):
 
 
 IMPLICIT_SIMD_PASSES = 3
+"""Vector passes of one Newton iteration each in :func:`advance_implicit`, at most; the muscles
+still open after them finish in scalar code."""
 
 IMPLICIT_SIMD_MIN_MUSCLES = 4
 """Fewer muscles than this skip the SIMD passes of :func:`advance_implicit`: they fill no vector,
@@ -332,18 +333,19 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     a ``history`` of fewer rows takes the scalar path alone.
 
     ``gh2010``: the first Newton iterations run for every muscle in loops LLVM vectorizes, with
-    the :func:`myotendon.mtu.newton_iteration` that :func:`myotendon.mtu.solve_balance` runs:
-    two in a first pass, and a third in a second pass only when a muscle is still open after
-    two (in a walk about three steps in four: 2.3 iterations are needed on average), over the
-    groups of four muscles from the first open one to the last; the
-    muscles still open after three (``history[1] = 1``) are solved again from the start with
-    :func:`implicit_l_ce`, so that a length is always the result of one solve, the same bits
-    (``tests/test_integrate.py``). They restart rather than go on from the third iterate:
-    vector and scalar code of the same iteration may round differently in the last bit (the
-    fused multiply-adds LLVM forms differ), and a muscle's length would then depend on which
-    pass finished it. ``geyer2003``, whose bracket takes two more balance evaluations, and
-    sets of fewer than :data:`IMPLICIT_SIMD_MIN_MUSCLES` go through :func:`implicit_l_ce`
-    alone, started from the same guess.
+    the :func:`myotendon.mtu.newton_iteration` that :func:`myotendon.mtu.solve_balance` runs
+    (with its quadratic acceptance, :data:`myotendon.mtu.STEP_Q_TOL`): one in a first pass, then
+    up to :data:`IMPLICIT_SIMD_PASSES` ``- 1`` more passes of one iteration each while a muscle is
+    open, over the groups of four muscles from the first open one to the last (in a walk about
+    four muscle-steps in ten are done after one balance evaluation and 95 % after two). Each
+    pass leaves an open muscle's iterate, bracket and last step in ``history[2:6]``, and the
+    muscles still open after the passes (``history[1] = 1``) go on from there in scalar code
+    (:func:`_finish_open`). Vector and scalar code of one iteration may round differently in
+    the last bit (the fused multiply-adds LLVM forms differ), so a length agrees with
+    :func:`implicit_l_ce`'s to the solve's tolerance, not always to the bit.
+    ``geyer2003``, whose bracket takes two more balance evaluations, and sets of fewer than
+    :data:`IMPLICIT_SIMD_MIN_MUSCLES` go through :func:`implicit_l_ce` alone, started from the
+    same guess.
     """
     # a history of two rows (before the scratch grew) takes the scalar path: never a write past it
     if (form == GH2010 and a.shape[0] >= IMPLICIT_SIMD_MIN_MUSCLES
