@@ -1,4 +1,4 @@
-"""The vectorizable ``exp`` of ``myotendon._math`` against the C library's."""
+"""The vectorizable ``exp`` and ``sin_cos`` of ``myotendon._math`` against the C library's."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from myotendon._jit import FASTMATH
-from myotendon._math import exp
+from myotendon._math import SIN_COS_X_MAX, exp, sin_cos, sin_cos_any
 
 TINY = 2.2250738585072014e-308
 """Smallest normal double."""
@@ -76,3 +76,43 @@ def test_scalar_call_and_loop_agree_bitwise():
 def test_random_arguments_within_two_ulp(x):
     ref = math.exp(x)
     assert abs(exp(x) - ref) <= 2.0 * math.ulp(ref)
+
+
+@numba.njit(fastmath=set(FASTMATH))
+def _sin_cos_loop(x, s, c):
+    for i in range(x.shape[0]):
+        s[i], c[i] = sin_cos(x[i])
+
+
+def test_sin_cos_within_two_ulp_of_the_c_library_one_over_a_hundred_radians():
+    rng = np.random.default_rng(3)
+    x = np.concatenate([
+        np.linspace(-100.0, 100.0, 2_000_001),
+        rng.uniform(-4.0, 4.0, 500_000),           # the lever paths' arguments
+        np.arange(-400, 401) * (np.pi / 4.0),      # the quadrants' edges
+        rng.uniform(-SIN_COS_X_MAX, SIN_COS_X_MAX, 100_000),
+    ])
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sin_cos_loop(x, s, c)
+    near = np.abs(x) <= 100.0
+    for got, ref in ((s, np.sin(x)), (c, np.cos(x))):
+        ulp = np.abs(got - ref) / np.spacing(np.abs(ref))
+        assert ulp.max() <= 2.0
+        assert ulp[near].max() <= 1.0
+
+
+def test_sin_cos_special_values():
+    assert sin_cos(0.0) == (0.0, 1.0)
+    assert all(math.isnan(v) for v in sin_cos(math.nan))
+    assert all(math.isnan(v) for v in sin_cos_any(math.inf))
+    big = 1e7  # beyond SIN_COS_X_MAX: the C library's
+    assert sin_cos_any(big) == (math.sin(big), math.cos(big))
+    assert sin_cos_any(1.0) == sin_cos(1.0)
+
+
+@given(st.floats(-SIN_COS_X_MAX, SIN_COS_X_MAX))
+@settings(max_examples=300, deadline=None)
+def test_sin_cos_any_argument_in_range(x):
+    s, c = sin_cos(x)
+    assert abs(s - math.sin(x)) <= 2.0 * math.ulp(math.sin(x))
+    assert abs(c - math.cos(x)) <= 2.0 * math.ulp(math.cos(x))

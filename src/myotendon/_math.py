@@ -1,4 +1,4 @@
-r"""An ``exp`` that LLVM can vectorize, for the hot loops over many muscles.
+r"""An ``exp`` and a ``sin``/``cos`` pair that LLVM can vectorize, for the hot loops.
 
 Numba lowers :func:`math.exp` to a call into the C library, one number at a time: the loop
 vectorizer can only turn it into SIMD code through a vector maths library (Intel SVML), which the
@@ -26,10 +26,31 @@ Sun Microsystems (1993). fdlibm ``e_exp.c`` (the constants ``ln2_hi``, ``ln2_lo`
 >>> import math
 >>> exp(0.0), exp(1.0) == math.exp(1.0), exp(-1000.0), exp(1000.0)
 (1.0, True, 0.0, inf)
+
+:func:`sin_cos` is the same idea for the lever paths' sines and cosines (one of each per link and
+step, through two calls into the C library each): ``x = n pi/2 + r`` with ``n = round(2 x / pi)``
+and ``pi/2`` in three parts (fdlibm's ``pio2_1`` and ``pio2_2``, 33 bits each, so that their
+products with ``n`` are exact for ``|n| < 2^20``, and ``pio2_2t``), then fdlibm's polynomial kernels ``__kernel_sin`` and
+``__kernel_cos`` on ``|r| <= pi/4`` (the cosine with fdlibm's split of ``1 - x^2/2`` that keeps
+it within an ulp), and the quadrant ``n mod 4`` by selects. Valid for ``|x| <=``
+:data:`SIN_COS_X_MAX`; :func:`sin_cos_any` takes the C library beyond it.
+
+Accuracy: within 2 ulp of the C library's ``sin`` and ``cos`` over the whole range and within
+1 ulp over ``|x| <= 100`` (tested in ``tests/test_math.py``); ``sin_cos(0) == (0, 1)``.
+
+References
+----------
+Sun Microsystems (1993). fdlibm ``k_sin.c``, ``k_cos.c``, ``e_rem_pio2.c`` (the polynomials and
+the constants ``pio2_1``, ``pio2_2``, ``pio2_2t``).
+
+>>> s, c = sin_cos(1.0)
+>>> abs(s - math.sin(1.0)) <= 2 * math.ulp(s), abs(c - math.cos(1.0)) <= 2 * math.ulp(c)
+(True, True)
 """
 
 from __future__ import annotations
 
+import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
@@ -93,3 +114,57 @@ def exp(x: float) -> float:
     k1 = float(int(k * 0.5))
     y = p * _pow2(k1) * _pow2(k - k1)
     return x if x != x else y
+
+
+SIN_COS_X_MAX = 823549.6
+"""Largest ``|x|`` [rad] :func:`sin_cos` takes: ``2^19 pi/2``, so ``|n| < 2^20``."""
+_TWO_OVER_PI = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e+00
+"""First 33 bits of ``pi/2`` (fdlibm ``pio2_1``)."""
+_PIO2_2 = 6.07710050630396597660e-11
+"""The next 33 bits of ``pi/2`` (fdlibm ``pio2_2``)."""
+_PIO2_2T = 2.02226624879595063154e-21
+"""``pi/2 - _PIO2_1 - _PIO2_2`` (fdlibm ``pio2_2t``)."""
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_K1, _K2, _K3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_K4, _K5, _K6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_ROUND_2_20 = 1572864.0 * 2.0 ** 20
+"""``1.5 * 2^40``: adding and subtracting it rounds a number below 2^39 to a multiple of 2^-12."""
+
+
+@kernel(inline="always")
+def sin_cos(x: float) -> tuple[float, float]:
+    """``(sin x, cos x)`` to within 2 ulp for ``|x| <=`` :data:`SIN_COS_X_MAX`, vectorizable (see
+    the module docstring for the method); beyond that range the result is meaningless, use
+    :func:`sin_cos_any`. NaN gives NaN."""
+    n = (x * _TWO_OVER_PI + _ROUND) - _ROUND
+    r = ((x - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_2T
+    z = r * r
+    # fdlibm __kernel_sin(r, 0, 0)
+    v = z * r
+    ps = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
+    s = r + v * (_S1 + z * ps)
+    # fdlibm __kernel_cos(r, 0): 1 - z/2 split as (1 - qx) - (z/2 - qx - z pc) for |r| >= 0.3,
+    # with qx ~ |r|/4 cut to a multiple of 2^-12, so that both differences are exact
+    pc = z * (_K1 + z * (_K2 + z * (_K3 + z * (_K4 + z * (_K5 + z * _K6)))))
+    qx = 0.0 if z < 0.09 else (0.28125 if z > 0.6103515625 else
+                               (0.25 * abs(r) + _ROUND_2_20) - _ROUND_2_20)
+    c = (1.0 - qx) - ((0.5 * z - qx) - z * pc)
+    q = n - 4.0 * ((n * 0.25 + _ROUND) - _ROUND)  # n mod 4 in {-2, -1, 0, 1, 2}
+    q = q + 4.0 if q < 0.0 else q
+    swap = (q == 1.0) | (q == 3.0)
+    sin_x = c if swap else s
+    cos_x = s if swap else c
+    sin_x = -sin_x if q >= 2.0 else sin_x
+    cos_x = -cos_x if (q == 1.0) | (q == 2.0) else cos_x
+    return sin_x, cos_x
+
+
+@kernel(inline="always")
+def sin_cos_any(x: float) -> tuple[float, float]:
+    """:func:`sin_cos` for any ``x``: the C library's ``sin`` and ``cos`` where ``|x| >``
+    :data:`SIN_COS_X_MAX` (``inf`` gives NaN)."""
+    if abs(x) <= SIN_COS_X_MAX:
+        return sin_cos(x)
+    return np.sin(x), np.cos(x)

@@ -54,7 +54,8 @@ from myotendon._jit import kernel, seam
 from myotendon.errors import ParameterError
 from myotendon.mtu import tension
 from myotendon.params import P_F_MAX
-from myotendon.paths.lever import lever_kernel_at, lever_sin_ref
+from myotendon._math import SIN_COS_X_MAX, sin_cos, sin_cos_any
+from myotendon.paths.lever import lever_from_sin_cos, lever_kernel_at, lever_sin_ref
 
 __all__ = [
     "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
@@ -318,8 +319,9 @@ class LeverPaths(NamedTuple):
     length with every joint at ``phi_ref`` (``l_opt + l_slack`` in the walker). The tension
     ``F`` applies the torque ``-s F lever`` on ``phi``, i.e. ``-s F lever angle_sign`` on ``q``
     (``rho`` scales the length change only, not the lever). ``f_scratch`` (per muscle),
-    ``sin_ref`` (``sin(phi_ref - phi_max)`` per link) and ``lever_at`` (per link, the joint
-    coordinate and lever of the last paths stage) are derived: build it with
+    ``sin_ref`` (``sin(phi_ref - phi_max)`` per link), ``lever_at`` (per link, the joint
+    coordinate and lever of the last paths stage) and ``trig`` (rows: each link's ``phi`` and
+    the ``sin``, ``cos`` of ``phi - phi_max`` of the last paths stage) are derived: build it with
     :func:`lever_paths`."""
 
     l_rest: NDArray[np.float64]
@@ -337,6 +339,7 @@ class LeverPaths(NamedTuple):
     f_scratch: NDArray[np.float64]
     sin_ref: NDArray[np.float64]
     lever_at: NDArray[np.float64]
+    trig: NDArray[np.float64]
 
 
 def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_adr: ArrayLike,
@@ -370,7 +373,7 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
     lever_at[:, 0] = np.nan  # no coordinate yet: the first forces stage computes its levers
     return LeverPaths(l_rest=l_rest, **links, f_scratch=np.zeros(l_rest.shape[0]),
                       sin_ref=lever_sin_ref(links["phi_ref"], links["phi_max"]),
-                      lever_at=lever_at)
+                      lever_at=lever_at, trig=np.zeros((3, n)))
 
 
 @kernel(inline="always")
@@ -383,15 +386,40 @@ def lever_link(paths, j, q):
                            paths.phi_max[j], paths.has_max[j], paths.sign[j])
 
 
+@kernel(inline="always")
+def _lever_trig(paths, engine):
+    """Every link's Geyer angle, ``sin`` and ``cos`` of ``phi - phi_max`` into ``paths.trig``:
+    gathered first, so that the sines and cosines are one vector pass
+    (:func:`myotendon._math.sin_cos`; the C library's beyond its range)."""
+    n = paths.muscle.shape[0]
+    trig = paths.trig
+    for j in range(n):
+        trig[0, j] = paths.angle_offset[j] + paths.angle_sign[j] * engine.qpos[paths.qpos_adr[j]]
+    for j in range(n):
+        trig[1, j], trig[2, j] = sin_cos(trig[0, j] - paths.phi_max[j])
+    for j in range(n):
+        x = trig[0, j] - paths.phi_max[j]
+        if not abs(x) <= SIN_COS_X_MAX:
+            trig[1, j], trig[2, j] = sin_cos_any(x)
+
+
+@kernel(inline="always")
+def _trig_link(paths, j):
+    """:func:`lever_link` of link ``j`` from ``paths.trig`` (:func:`_lever_trig`)."""
+    return lever_from_sin_cos(paths.trig[0, j], paths.trig[1, j], paths.trig[2, j],
+                              paths.r0[j], paths.rho[j], paths.phi_ref[j], paths.sin_ref[j],
+                              paths.has_max[j], paths.sign[j])
+
+
 def _lever_sense(paths, engine, dt, l_now, l_new):
-    # one pass over the links for lengths and speeds (the same sums as _lever_speeds'): each
-    # link's sines and cosines are the stage's cost
+    # one pass over the links for lengths and speeds (the same sums as _lever_speeds')
     for i in range(l_now.shape[0]):
         l_now[i] = paths.l_rest[i]
         l_new[i] = 0.0
+    _lever_trig(paths, engine)
     for j in range(paths.muscle.shape[0]):
         q = engine.qpos[paths.qpos_adr[j]]
-        dl, lever, dl_dphi = lever_link(paths, j, q)
+        dl, lever, dl_dphi = _trig_link(paths, j)
         paths.lever_at[j, 0] = q
         paths.lever_at[j, 1] = lever
         i = paths.muscle[j]
@@ -434,8 +462,9 @@ def _lever_record(paths, engine, rec, row):
 def _lever_speeds(paths, engine, v_mtu):
     for i in range(v_mtu.shape[0]):
         v_mtu[i] = 0.0
+    _lever_trig(paths, engine)
     for j in range(paths.muscle.shape[0]):
-        _, _, dl_dphi = lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])
+        _, _, dl_dphi = _trig_link(paths, j)
         v_mtu[paths.muscle[j]] += dl_dphi * paths.angle_sign[j] * engine.qvel[paths.dof_adr[j]]
 
 

@@ -31,10 +31,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel
+from myotendon._math import sin_cos_any
 from myotendon.errors import bad
 
-__all__ = ["lever_arm", "lever_kernel", "lever_kernel_at", "lever_length_change",
-           "lever_sin_ref", "lever_torque"]
+__all__ = ["lever_arm", "lever_from_sin_cos", "lever_kernel", "lever_kernel_at",
+           "lever_length_change", "lever_sin_ref", "lever_torque"]
 
 
 @kernel(inline="always")
@@ -48,7 +49,7 @@ def lever_kernel(phi: float, r0: float, rho: float, phi_ref: float, phi_max: flo
     >>> abs(dl), round(lever, 6), round(dl_dphi, 6)
     (0.0, 0.049003, -0.024502)
     """
-    sin_ref = np.sin(phi_ref - phi_max) if has_max else 0.0
+    sin_ref = sin_cos_any(phi_ref - phi_max)[0] if has_max else 0.0
     return lever_kernel_at(phi, r0, rho, phi_ref, sin_ref, phi_max, has_max, sign)
 
 
@@ -62,25 +63,45 @@ def lever_kernel_at(phi: float, r0: float, rho: float, phi_ref: float, sin_ref: 
     ...     lever_kernel(1.0, 0.05, 0.5, 1.0, 1.2, True, -1.0))
     True
     """
+    s, c = sin_cos_any(phi - phi_max)
+    return lever_from_sin_cos(phi, s, c, r0, rho, phi_ref, sin_ref, has_max, sign)
+
+
+@kernel(inline="always")
+def lever_from_sin_cos(phi: float, s: float, c: float, r0: float, rho: float, phi_ref: float,
+                       sin_ref: float, has_max: bool,
+                       sign: float) -> tuple[float, float, float]:
+    """The module's equations, :func:`lever_kernel_at`'s result, from ``s = sin(phi - phi_max)``
+    and ``c = cos(phi - phi_max)`` (by :func:`myotendon._math.sin_cos`; unused without
+    ``has_max``): a loop over many links can take all their sines and cosines in one vector
+    pass first.
+
+    >>> import math
+    >>> lever_from_sin_cos(1.0, math.sin(-0.2), math.cos(-0.2), 0.05, 0.5, 1.0,
+    ...                    math.sin(-0.2), True, 1.0)[0]
+    0.0
+    """
     s_rho_r0 = sign * rho * r0
     if has_max:
-        dl = s_rho_r0 * (np.sin(phi - phi_max) - sin_ref)
-        lever = r0 * np.cos(phi - phi_max)
-        dl_dphi = s_rho_r0 * np.cos(phi - phi_max)
-    else:
-        dl = s_rho_r0 * (phi - phi_ref)
-        lever = r0
-        dl_dphi = s_rho_r0
-    return dl, lever, dl_dphi
+        return s_rho_r0 * (s - sin_ref), r0 * c, s_rho_r0 * c
+    return s_rho_r0 * (phi - phi_ref), r0, s_rho_r0
 
 
 def lever_sin_ref(phi_ref: ArrayLike, phi_max: ArrayLike) -> NDArray[np.float64]:
-    """``sin(phi_ref - phi_max)`` of links, by the C library's ``sin`` (the one compiled code
-    calls), so that :func:`lever_kernel_at` gives :func:`lever_kernel`'s very bits."""
+    """``sin(phi_ref - phi_max)`` of links, by the ``sin`` compiled code calls
+    (:func:`myotendon._math.sin_cos_any`), so that :func:`lever_kernel_at` gives
+    :func:`lever_kernel`'s very bits and the length change is exactly 0 at ``phi_ref``."""
     ref = np.asarray(phi_ref, dtype=np.float64)
     top = np.broadcast_to(np.asarray(phi_max, dtype=np.float64), ref.shape)
-    return np.array([math.sin(float(a) - float(b)) for a, b in zip(ref.ravel(), top.ravel())],
-                    dtype=np.float64).reshape(ref.shape)
+    out = np.empty(ref.size)
+    _sin_of_differences(np.ascontiguousarray(ref).ravel(), np.ascontiguousarray(top).ravel(), out)
+    return out.reshape(ref.shape)
+
+
+@kernel
+def _sin_of_differences(a, b, out):
+    for i in range(out.shape[0]):
+        out[i] = sin_cos_any(a[i] - b[i])[0]
 
 
 @kernel
