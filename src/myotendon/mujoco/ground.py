@@ -426,13 +426,6 @@ def _row_rate(g, c):
 
 
 @kernel(inline="always")
-def _point_force(g, p, h):
-    """The solved force ``(F_x, F_z)`` on point ``p`` and its solved velocity ``u_x+``."""
-    c = g.cand[p]
-    return g.rv[c, 3], g.rv[c + 1, 3], g.pt[p, _P_UX] + h * _row_rate(g, c)
-
-
-@kernel(inline="always")
 def _check_points(g, engine, h):
     """The state machine on the solved forces; True when a point changed (solve again)."""
     ud = engine.userdata
@@ -443,7 +436,9 @@ def _check_points(g, engine, h):
         if row[_P_ACTIVE] == 0.0 or row[_P_CHANGED] != 0.0:
             continue
         slot = g.ud + U_STRIDE * p
-        fx, fz, ux_new = _point_force(g, p, h)
+        c = g.cand[p]
+        fx = g.rv[c, 3]
+        fz = g.rv[c + 1, 3]
         if fz < 0.0:  # the ground cannot pull: the point carries nothing this step
             row[_P_ACTIVE] = 0.0
             row[_P_CHANGED] = 1.0
@@ -458,7 +453,7 @@ def _check_points(g, engine, h):
             row[_P_CHANGED] = 1.0
             g.stats[2] += 1
             again = True
-        elif state == SLIDE and ux_new * row[_P_SIGN] < 0.0:
+        elif state == SLIDE and (row[_P_UX] + h * _row_rate(g, c)) * row[_P_SIGN] < 0.0:
             ud[slot + U_STATE] = STICK
             x = engine.site_xpos[g.site[p], 0]
             ud[slot + U_ANCHOR] = x
