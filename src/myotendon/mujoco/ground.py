@@ -236,8 +236,8 @@ def _solve_dense(a, b, x, n):
             if abs(a[r, c]) > best:
                 best = abs(a[r, c])
                 piv = r
-        if piv != c:
-            for j in range(n):
+        if piv != c:  # columns left of c are never read again
+            for j in range(c, n):
                 tmp = a[c, j]
                 a[c, j] = a[piv, j]
                 a[piv, j] = tmp
