@@ -151,3 +151,18 @@ def test_the_ground_refuses_a_model_it_cannot_solve_and_bad_constants():
         geyer_ground(_block()[0], ["heel"], ground_params(K_Z), 0.001)
     with pytest.raises(ParameterError, match="ground v_z must be finite and > 0"):
         ground_params(K_Z, v_z=0.0)
+
+
+def test_the_small_dense_solve_pivots_and_matches_numpy():
+    from myotendon.mujoco.ground import _solve_dense
+
+    rng = np.random.default_rng(15)
+    for n in (1, 2, 4, 7):
+        a = rng.standard_normal((9, 9))
+        a[:n, :n] += np.diag(rng.uniform(0.0, 1e-3, n))  # small diagonals: rows get swapped
+        a[0, 0] = 1e-14
+        b = rng.standard_normal(9)
+        want = np.linalg.solve(a[:n, :n], b[:n])
+        x = np.zeros(9)
+        _solve_dense(a.copy(), b.copy(), x, n)
+        np.testing.assert_allclose(x[:n], want, rtol=1e-9, atol=1e-12)
