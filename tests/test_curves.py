@@ -282,3 +282,64 @@ def test_ufuncs_are_the_scalar_kernels():
         assert tendon_force(xi / 10.0) == curves.f_se(xi / 10.0, EPS_REF)
         assert parallel_force(xi) == curves.f_pe(xi, EPS_PE)
         assert buffer_force(xi) == curves.f_be(xi, W, EPS_BE)
+
+
+# --- the reciprocal forms against the division they replace ------------------------------------
+
+ULP = 2.0 ** -52
+
+
+def _ulps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance in units in the last place between float64 arrays of one sign (or zero)."""
+    assert np.all((a >= 0.0) == (b >= 0.0)) and np.all(np.isfinite(a)) and np.all(np.isfinite(b))
+    return np.abs(a.view(np.int64) - b.view(np.int64))
+
+
+def _divided(l: np.ndarray, strain: np.ndarray, w: float, c: float, eps_ref: float, eps_pe: float,
+             eps_be: float) -> dict[str, np.ndarray]:
+    """The element curves with the division by each constant written out (in NumPy)."""
+    z = c * np.abs((l - 1.0) / w) ** 3
+    return {
+        "f_l": np.exp(z),
+        "f_se": np.where(strain > 0.0, (strain / eps_ref) ** 2, 0.0),
+        "f_pe": np.where(l > 1.0, ((l - 1.0) / eps_pe) ** 2, 0.0),
+        "f_be": np.where(l < 1.0 - w, ((l - (1.0 - w)) / eps_be) ** 2, 0.0),
+    }
+
+
+@pytest.mark.parametrize("w, eps_ref", [(W, EPS_REF), (0.4, 0.033), (0.7, 0.07), (0.99, 0.01)])
+def test_reciprocal_forms_match_the_division_within_a_few_ulp(w, eps_ref):
+    # A multiplication by the correctly rounded reciprocal is within 1 ulp of the division; the
+    # squares double that and round once more (3 ulp); f_L = exp(z) carries the argument's
+    # error times |z| = |ln f_L|, three ulp of it per ulp of (l - 1)/w, plus exp's own rounding.
+    rng = np.random.default_rng(7)
+    l = np.concatenate([np.linspace(0.0, 2.5, 25001), rng.uniform(0.0, 2.5, 25000)])
+    strain = np.concatenate([np.linspace(-0.02, 0.3, 25001), rng.uniform(-0.02, 0.3, 25000)])
+    eps_pe, eps_be = w, w / 2.0
+    ref = _divided(l, strain, w, C, eps_ref, eps_pe, eps_be)
+    got = {
+        "f_l": curves.force_length(l, w=w, c=C),
+        "f_se": curves.tendon_force(strain, eps_ref=eps_ref),
+        "f_pe": curves.parallel_force(l, eps_pe=eps_pe),
+        "f_be": curves.buffer_force(l, w=w, eps_be=eps_be),
+    }
+    for name in ("f_se", "f_pe", "f_be"):
+        assert _ulps(got[name], ref[name]).max() <= 3, name
+    z = np.abs(np.log(ref["f_l"]))
+    rel = np.abs(got["f_l"] - ref["f_l"]) / ref["f_l"]
+    assert np.all(rel <= (2.0 + 3.0 * z) * 3.0 * ULP)
+    assert np.abs(got["f_l"] - ref["f_l"]).max() <= 1e-15  # f |ln f| <= 1/e
+
+
+def test_reciprocal_kernels_are_the_public_kernels():
+    # one equation per curve: the public kernel is the _r kernel at 1.0 / constant, bit for bit
+    for xi in np.linspace(-0.2, 2.2, 241):
+        s = xi / 10.0 - 0.05
+        assert curves.f_l(xi, W, C) == curves.f_l_r(xi, 1.0 / W, C)
+        assert curves.dlog_f_l(xi, W, C) == curves.dlog_f_l_r(xi, 1.0 / W, C)
+        assert curves.f_se(s, EPS_REF) == curves.f_se_r(s, 1.0 / EPS_REF)
+        assert curves.df_se(s, EPS_REF) == curves.df_se_r(s, 1.0 / EPS_REF)
+        assert curves.f_pe(xi, EPS_PE) == curves.f_pe_r(xi, 1.0 / EPS_PE)
+        assert curves.df_pe(xi, EPS_PE) == curves.df_pe_r(xi, 1.0 / EPS_PE)
+        assert curves.f_be(xi, W, EPS_BE) == curves.f_be_r(xi, W, 1.0 / EPS_BE)
+        assert curves.df_be(xi, W, EPS_BE) == curves.df_be_r(xi, W, 1.0 / EPS_BE)

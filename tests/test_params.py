@@ -12,7 +12,16 @@ import pytest
 from myotendon import equilibrium, fiber_velocity, mtu_forces, simulate
 from myotendon.errors import ParameterError
 from myotendon.params import (
+    N_FIELDS,
     N_PARAMS,
+    P_EPS_REF,
+    P_INV_EPS_BE,
+    P_INV_EPS_PE,
+    P_INV_EPS_REF,
+    P_INV_L_OPT,
+    P_INV_L_SLACK,
+    P_INV_W,
+    P_W,
     P_EPS_BE,
     P_EPS_PE,
     P_F_MAX,
@@ -199,6 +208,23 @@ def test_muscle_set_columns_and_packed_layout(three):
         three.l_opt[0] = 1.0
     with pytest.raises(AttributeError, match="not_a_field"):
         three.not_a_field  # noqa: B018
+
+
+def test_packed_reciprocal_rows_are_the_reciprocals_and_stay_out_of_the_fields(three):
+    # the kernels multiply by these rows where the equations divide (docs/model.md §2)
+    assert N_FIELDS == len(PARAM_NAMES) and N_PARAMS > N_FIELDS
+    assert len({P_INV_L_OPT, P_INV_L_SLACK, P_INV_W, P_INV_EPS_REF, P_INV_EPS_PE, P_INV_EPS_BE}) == 6
+    p = three.packed
+    for inv, row in [(P_INV_L_OPT, P_L_OPT), (P_INV_L_SLACK, P_L_SLACK), (P_INV_W, P_W),
+                     (P_INV_EPS_REF, P_EPS_REF), (P_INV_EPS_PE, P_EPS_PE), (P_INV_EPS_BE, P_EPS_BE)]:
+        assert N_FIELDS <= inv < N_PARAMS
+        np.testing.assert_array_equal(p[inv], [1.0 / x for x in p[row]])
+    assert three.array.shape == p.shape and not three.array.flags.writeable
+    m = three["TA"]
+    assert list(m.as_dict()) == ["name", *PARAM_NAMES]
+    assert not any(name.startswith("inv") for name in PARAM_NAMES)
+    # a copy with a changed constant gets its reciprocal anew
+    np.testing.assert_array_equal(MuscleSet([m.replace(w=0.3)]).packed[P_INV_W], [1.0 / 0.3])
 
 
 def test_select_keeps_the_order_given(three):

@@ -5,6 +5,14 @@ integration kernels call, with its derivative beside it for the Newton solvers. 
 functions (:func:`force_length`, :func:`force_velocity`, ...) are NumPy-broadcasting ufuncs built
 from those same kernels, with the shape constants as keyword arguments.
 
+A curve scaled by a width or reference constant (``w``, ``eps_ref``, ``eps_pe``, ``eps_be``) is
+written in a kernel whose name ends in ``_r`` and that takes the constant's reciprocal
+(``f_l_r(l, 1 / w, c)``): the muscles' packed parameters hold those reciprocals
+(:mod:`myotendon.params`), so the inner loops multiply instead of dividing. The kernel without
+``_r`` takes the constant itself and calls it with ``1.0 / constant``, so a multiplication by the
+correctly rounded reciprocal stands where the equation divides: the result may differ from the
+division in the last bit or two.
+
 All quantities here are dimensionless: lengths in units of ``l_opt``, velocities in units of
 ``v_max * l_opt`` (``-1`` is the maximum shortening speed, lengthening positive), forces in units
 of ``F_max``.
@@ -64,22 +72,35 @@ EXT_SLOPE = 100.0
 
 
 @kernel
-def f_l(l_ce_norm: float, w: float, c: float) -> float:
-    r"""Force-length relation, GSB2003 eq. 2: :math:`f_L = \exp(c |(l - 1)/w|^3)`.
+def f_l_r(l_ce_norm: float, inv_w: float, c: float) -> float:
+    r"""Force-length relation, GSB2003 eq. 2: :math:`f_L = \exp(c |(l - 1)/w|^3)`, from
+    ``inv_w = 1 / w`` (width ``w`` in l_opt).
 
     ``l_ce_norm`` in l_opt; returns the dimensionless active force capacity, ``f_L(1) = 1`` and
     ``f_L(1 ± w) = exp(c)``. ``c`` is stored as ``ln 0.05``, not 0.05.
     """
-    x = abs((l_ce_norm - 1.0) / w)
+    x = abs((l_ce_norm - 1.0) * inv_w)
     return exp(c * x * x * x)
 
 
 @kernel
-def dlog_f_l(l_ce_norm: float, w: float, c: float) -> float:
-    """Logarithmic derivative ``f_L' / f_L = 3 c x |x| / w`` with ``x = (l - 1)/w`` (no ``exp``)."""
-    inv_w = 1.0 / w  # one division, shared by Newton's iterations (see df_se)
+def f_l(l_ce_norm: float, w: float, c: float) -> float:
+    """Force-length relation :func:`f_l_r` from the width ``w`` [l_opt] itself."""
+    return f_l_r(l_ce_norm, 1.0 / w, c)
+
+
+@kernel
+def dlog_f_l_r(l_ce_norm: float, inv_w: float, c: float) -> float:
+    """Logarithmic derivative ``f_L' / f_L = 3 c x |x| / w`` [1/l_opt] with ``x = (l - 1)/w``
+    (no ``exp``), from ``inv_w = 1 / w``."""
     x = (l_ce_norm - 1.0) * inv_w
     return 3.0 * c * x * abs(x) * inv_w
+
+
+@kernel
+def dlog_f_l(l_ce_norm: float, w: float, c: float) -> float:
+    """:func:`dlog_f_l_r` from the width ``w`` [l_opt] itself."""
+    return dlog_f_l_r(l_ce_norm, 1.0 / w, c)
 
 
 @kernel
@@ -140,15 +161,22 @@ def f_v_inv(f_v_norm: float, n: float, k: float) -> float:
 
 
 @kernel
-def f_se(strain: float, eps_ref: float) -> float:
-    r"""Series-elastic (tendon) force, GSB2003 eq. 5: :math:`(\varepsilon/\varepsilon_{ref})^2`.
+def f_se_r(strain: float, inv_eps_ref: float) -> float:
+    r"""Series-elastic (tendon) force, GSB2003 eq. 5: :math:`(\varepsilon/\varepsilon_{ref})^2`
+    in F_max, from ``inv_eps_ref = 1 / eps_ref`` (dimensionless).
 
     ``strain = (l_see - l_slack) / l_slack``; 0 for a slack tendon (``strain <= 0``).
     """
     if strain <= 0.0:
         return 0.0
-    x = strain / eps_ref
+    x = strain * inv_eps_ref
     return x * x
+
+
+@kernel
+def f_se(strain: float, eps_ref: float) -> float:
+    """Tendon force :func:`f_se_r` from the reference strain ``eps_ref`` itself."""
+    return f_se_r(strain, 1.0 / eps_ref)
 
 
 @kernel
@@ -160,41 +188,57 @@ def f_se_inv(f_se_norm: float, eps_ref: float) -> float:
 
 
 @kernel
-def df_se(strain: float, eps_ref: float) -> float:
-    """Derivative of :func:`f_se` with respect to the strain."""
+def df_se_r(strain: float, inv_eps_ref: float) -> float:
+    """Derivative of :func:`f_se_r` with respect to the strain, from ``inv_eps_ref = 1 / eps_ref``."""
     if strain <= 0.0:
         return 0.0
-    # a reciprocal of the parameter, not a division by it: the same reciprocal in each of the
-    # Newton iterations of a step is computed once (LLVM shares it), a division would be redone
-    inv = 1.0 / eps_ref
-    return 2.0 * strain * inv * inv
+    return 2.0 * strain * inv_eps_ref * inv_eps_ref
 
 
 @kernel
-def f_pe(l_ce_norm: float, eps_pe: float) -> float:
-    r"""Parallel-elastic force shape, GH2010: :math:`((l - 1)/\varepsilon_{PE})^2` for ``l > 1``.
+def df_se(strain: float, eps_ref: float) -> float:
+    """Derivative of :func:`f_se` with respect to the strain."""
+    return df_se_r(strain, 1.0 / eps_ref)
+
+
+@kernel
+def f_pe_r(l_ce_norm: float, inv_eps_pe: float) -> float:
+    r"""Parallel-elastic force shape, GH2010: :math:`((l - 1)/\varepsilon_{PE})^2` for ``l > 1``
+    (``l`` in l_opt, F_max units), from ``inv_eps_pe = 1 / eps_pe`` [1/l_opt].
 
     The normalized form of docs/model.md §2. In the ``"gh2010"``
     formulation the element force is this times ``f_V`` (see :mod:`myotendon.mtu`).
     """
     if l_ce_norm <= 1.0:
         return 0.0
-    x = (l_ce_norm - 1.0) / eps_pe
+    x = (l_ce_norm - 1.0) * inv_eps_pe
     return x * x
+
+
+@kernel
+def f_pe(l_ce_norm: float, eps_pe: float) -> float:
+    """Parallel-elastic force shape :func:`f_pe_r` from ``eps_pe`` [l_opt] itself."""
+    return f_pe_r(l_ce_norm, 1.0 / eps_pe)
+
+
+@kernel
+def df_pe_r(l_ce_norm: float, inv_eps_pe: float) -> float:
+    """Derivative of :func:`f_pe_r` with respect to ``l_ce_norm``, from ``inv_eps_pe = 1 / eps_pe``."""
+    if l_ce_norm <= 1.0:
+        return 0.0
+    return 2.0 * (l_ce_norm - 1.0) * inv_eps_pe * inv_eps_pe
 
 
 @kernel
 def df_pe(l_ce_norm: float, eps_pe: float) -> float:
     """Derivative of :func:`f_pe` with respect to ``l_ce_norm``."""
-    if l_ce_norm <= 1.0:
-        return 0.0
-    inv = 1.0 / eps_pe  # see df_se
-    return 2.0 * (l_ce_norm - 1.0) * inv * inv
+    return df_pe_r(l_ce_norm, 1.0 / eps_pe)
 
 
 @kernel
-def f_be(l_ce_norm: float, w: float, eps_be: float) -> float:
-    r"""Buffer-elastic force, GH2010: :math:`((l - (1 - w))/\varepsilon_{BE})^2` for ``l < 1 - w``.
+def f_be_r(l_ce_norm: float, w: float, inv_eps_be: float) -> float:
+    r"""Buffer-elastic force, GH2010: :math:`((l - (1 - w))/\varepsilon_{BE})^2` for ``l < 1 - w``
+    (``l``, ``w`` in l_opt, F_max units), from ``inv_eps_be = 1 / eps_be`` [1/l_opt].
 
     Resists the fibre's collapse below the force-length range; it grows quadratically to
     ``((1 - w)/eps_be)^2`` at zero length.
@@ -202,18 +246,30 @@ def f_be(l_ce_norm: float, w: float, eps_be: float) -> float:
     x = l_ce_norm - (1.0 - w)
     if x >= 0.0:
         return 0.0
-    x = x / eps_be
+    x = x * inv_eps_be
     return x * x
+
+
+@kernel
+def f_be(l_ce_norm: float, w: float, eps_be: float) -> float:
+    """Buffer-elastic force :func:`f_be_r` from ``eps_be`` [l_opt] itself."""
+    return f_be_r(l_ce_norm, w, 1.0 / eps_be)
+
+
+@kernel
+def df_be_r(l_ce_norm: float, w: float, inv_eps_be: float) -> float:
+    """Derivative of :func:`f_be_r` with respect to ``l_ce_norm`` (non-positive), from
+    ``inv_eps_be = 1 / eps_be``."""
+    x = l_ce_norm - (1.0 - w)
+    if x >= 0.0:
+        return 0.0
+    return 2.0 * x * inv_eps_be * inv_eps_be
 
 
 @kernel
 def df_be(l_ce_norm: float, w: float, eps_be: float) -> float:
     """Derivative of :func:`f_be` with respect to ``l_ce_norm`` (non-positive)."""
-    x = l_ce_norm - (1.0 - w)
-    if x >= 0.0:
-        return 0.0
-    inv = 1.0 / eps_be  # see df_se
-    return 2.0 * x * inv * inv
+    return df_be_r(l_ce_norm, w, 1.0 / eps_be)
 
 
 # --- broadcasting ufuncs over the same kernels -------------------------------------------------

@@ -30,15 +30,19 @@ from numpy.typing import ArrayLike, NDArray
 from myotendon._jit import kernel
 from myotendon.checks import column
 from myotendon.curves import (
-    df_be,
-    df_pe,
-    df_se,
+    df_be_r,
+    df_pe_r,
+    df_se_r,
     df_v,
-    dlog_f_l,
+    dlog_f_l_r,
     f_be,
+    f_be_r,
     f_l,
+    f_l_r,
     f_pe,
+    f_pe_r,
     f_se,
+    f_se_r,
     f_v,
     f_v_inv,
 )
@@ -49,6 +53,12 @@ from myotendon.params import (
     P_EPS_PE,
     P_EPS_REF,
     P_F_MAX,
+    P_INV_EPS_BE,
+    P_INV_EPS_PE,
+    P_INV_EPS_REF,
+    P_INV_L_OPT,
+    P_INV_L_SLACK,
+    P_INV_W,
     P_K,
     P_L_OPT,
     P_L_SLACK,
@@ -121,15 +131,15 @@ def formulation_code(formulation: str) -> int:
 @kernel(inline="always")
 def strain(p, i, l_mtu, l_ce):
     """Tendon strain ``(l_mtu - l_ce - l_slack) / l_slack`` (docs/model.md §1), dimensionless."""
-    l_slack = p[P_L_SLACK, i]
-    return (l_mtu - l_ce - l_slack) / l_slack
+    # the packed reciprocal, not a division: see myotendon.curves
+    return (l_mtu - l_ce - p[P_L_SLACK, i]) * p[P_INV_L_SLACK, i]
 
 
 @kernel(inline="always")
 def tendon_force(p, i, l_mtu, l_ce):
     """Tendon force ``F_SE = F_max f_SE((l_mtu - l_ce - l_slack) / l_slack)`` [N] (docs/model.md §1), which
     is the muscle force ``F_M``; inlined into its caller (:func:`tension` is the same as a call)."""
-    return p[P_F_MAX, i] * f_se(strain(p, i, l_mtu, l_ce), p[P_EPS_REF, i])
+    return p[P_F_MAX, i] * f_se_r(strain(p, i, l_mtu, l_ce), p[P_INV_EPS_REF, i])
 
 
 @kernel
@@ -160,16 +170,17 @@ def element_forces(p, i, form, l_mtu, l_ce, v_ce, a):
     # parameters first, before the branch (see v_ce_explicit)
     f_max = p[P_F_MAX, i]
     l_opt = p[P_L_OPT, i]
-    w, c, n, k, eps_pe, eps_be = p[P_W, i], p[P_C, i], p[P_N, i], p[P_K, i], p[P_EPS_PE, i], p[P_EPS_BE, i]
-    x = l_ce / l_opt
+    w, c, n, k = p[P_W, i], p[P_C, i], p[P_N, i], p[P_K, i]
+    inv_w, inv_eps_pe, inv_eps_be = p[P_INV_W, i], p[P_INV_EPS_PE, i], p[P_INV_EPS_BE, i]
+    x = l_ce * p[P_INV_L_OPT, i]
     v = v_ce / (p[P_V_MAX, i] * l_opt)
     f_t = tendon_force(p, i, l_mtu, l_ce)
     fv = f_v(v, n, k)
-    f_ce = a * f_max * f_l(x, w, c) * fv
-    f_par = f_max * f_pe(x, eps_pe)
+    f_ce = a * f_max * f_l_r(x, inv_w, c) * fv
+    f_par = f_max * f_pe_r(x, inv_eps_pe)
     if form == GH2010:
         f_par *= fv
-        f_buf = f_max * f_be(x, w, eps_be)
+        f_buf = f_max * f_be_r(x, w, inv_eps_be)
     else:
         f_buf = 0.0
     return f_ce, f_par, f_buf, f_t
@@ -225,25 +236,26 @@ def balance_residual(p, i, form, l_mtu, a, l_ce, l_ce_old, inv_h):
     ``R = f_SE - f_V a f_L - f_PE``. ``R`` falls as ``l_ce`` grows wherever the model is regular.
     """
     # parameters first, before any branch (see v_ce_explicit: it keeps loops vectorizable)
+    # The packed reciprocals stand for every division by a parameter (see myotendon.curves):
+    # this runs a few times per muscle and step, and a division costs several multiplications.
     eps = strain(p, i, l_mtu, l_ce)
-    l_opt, l_slack, w, c = p[P_L_OPT, i], p[P_L_SLACK, i], p[P_W, i], p[P_C, i]
-    n, k, eps_ref = p[P_N, i], p[P_K, i], p[P_EPS_REF, i]
-    eps_pe, eps_be = p[P_EPS_PE, i], p[P_EPS_BE, i]
-    x = l_ce / l_opt
-    inv_l_opt, inv_l_slack = 1.0 / l_opt, 1.0 / l_slack  # see curves.df_se
+    inv_l_opt, inv_l_slack, w, c = p[P_INV_L_OPT, i], p[P_INV_L_SLACK, i], p[P_W, i], p[P_C, i]
+    n, k, inv_w, inv_eps_ref = p[P_N, i], p[P_K, i], p[P_INV_W, i], p[P_INV_EPS_REF, i]
+    inv_eps_pe, inv_eps_be = p[P_INV_EPS_PE, i], p[P_INV_EPS_BE, i]
+    x = l_ce * inv_l_opt
     v = (l_ce - l_ce_old) * inv_h
-    fl = f_l(x, w, c)
-    dfl = fl * dlog_f_l(x, w, c)
+    fl = f_l_r(x, inv_w, c)
+    dfl = fl * dlog_f_l_r(x, inv_w, c)
     fv = f_v(v, n, k)
     dfv = df_v(v, n, k) * inv_h
-    fpe = f_pe(x, eps_pe)
-    dfpe = df_pe(x, eps_pe)
-    r = f_se(eps, eps_ref)
-    dr = -df_se(eps, eps_ref) * inv_l_slack
+    fpe = f_pe_r(x, inv_eps_pe)
+    dfpe = df_pe_r(x, inv_eps_pe)
+    r = f_se_r(eps, inv_eps_ref)
+    dr = -df_se_r(eps, inv_eps_ref) * inv_l_slack
     if form == GH2010:
         g = a * fl + fpe
-        r += f_be(x, w, eps_be) - fv * g
-        dr += df_be(x, w, eps_be) * inv_l_opt - dfv * g - fv * (a * dfl + dfpe) * inv_l_opt
+        r += f_be_r(x, w, inv_eps_be) - fv * g
+        dr += df_be_r(x, w, inv_eps_be) * inv_l_opt - dfv * g - fv * (a * dfl + dfpe) * inv_l_opt
     else:
         r -= fv * a * fl + fpe
         dr -= dfv * a * fl + (fv * a * dfl + dfpe) * inv_l_opt

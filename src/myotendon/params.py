@@ -3,6 +3,10 @@
 Parameters are checked once, here, against the ranges of docs/model.md §7; the compiled kernels receive
 a packed, read-only ``float64`` array of shape ``(N_PARAMS, n_muscles)`` (muscle on the last
 axis, one row per parameter, rows named by the ``P_*`` indices below) and never check again.
+After the :data:`PARAM_NAMES` rows come derived rows, each exactly ``1.0 / value`` of one of them
+(``P_INV_L_OPT``, ...): the kernels multiply by these where the equations divide, since a
+division costs several multiplications in the muscles' inner loops. They belong to the packing
+alone; no field, dict or file shows them.
 
 Examples
 --------
@@ -39,7 +43,17 @@ P_F_MAX, P_L_OPT, P_L_SLACK, P_V_MAX = 0, 1, 2, 3
 P_W, P_C, P_N, P_K = 4, 5, 6, 7
 P_EPS_REF, P_EPS_PE, P_EPS_BE = 8, 9, 10
 P_TAU, P_TAU_DEACT = 11, 12
-N_PARAMS = 13
+N_FIELDS = 13
+"""Rows that hold the parameters themselves, in the order of :data:`PARAM_NAMES`."""
+P_INV_L_OPT, P_INV_L_SLACK, P_INV_W = 13, 14, 15
+P_INV_EPS_REF, P_INV_EPS_PE, P_INV_EPS_BE = 16, 17, 18
+N_PARAMS = 19
+"""Rows of the packed array: the parameters, then their derived reciprocals."""
+RECIPROCAL_ROWS: tuple[tuple[int, int], ...] = (
+    (P_INV_L_OPT, P_L_OPT), (P_INV_L_SLACK, P_L_SLACK), (P_INV_W, P_W),
+    (P_INV_EPS_REF, P_EPS_REF), (P_INV_EPS_PE, P_EPS_PE), (P_INV_EPS_BE, P_EPS_BE),
+)
+"""``(derived row, parameter row)``: the derived row holds ``1.0 / parameter``."""
 
 _INF = math.inf
 
@@ -222,15 +236,14 @@ class MuscleSet:
             index[m.name] = i
         self._muscles = items
         self._index = index
-        self.packed: NDArray[np.float64] = np.array(
-            [[getattr(m, name) for m in items] for name in PARAM_NAMES], dtype=np.float64
-        )
+        self.packed: NDArray[np.float64] = _pack(items)
         """The array the kernels take. It is writable only because Numba compiles slower code
         for read-only arrays (about 35 % in the Euler loop here): never write to it."""
 
     @property
     def array(self) -> NDArray[np.float64]:
-        """Packed parameters, shape ``(N_PARAMS, n_muscles)``, as a read-only view."""
+        """Packed parameters, shape ``(N_PARAMS, n_muscles)``, as a read-only view: the
+        :data:`PARAM_NAMES` rows, then the derived reciprocals (:data:`RECIPROCAL_ROWS`)."""
         view = self.packed.view()
         view.setflags(write=False)
         return view
@@ -276,6 +289,17 @@ class MuscleSet:
     def select(self, names: Iterable[str]) -> "MuscleSet":
         """The muscles named, in the order given."""
         return MuscleSet(self[n] for n in names)
+
+
+def _pack(items: Sequence[MuscleParams]) -> NDArray[np.float64]:
+    """The ``(N_PARAMS, n_muscles)`` array of :attr:`MuscleSet.packed`."""
+    packed = np.empty((N_PARAMS, len(items)), dtype=np.float64)
+    packed[:N_FIELDS] = [[getattr(m, name) for m in items] for name in PARAM_NAMES]
+    for row, of in RECIPROCAL_ROWS:
+        # each of these parameters is checked positive, so its reciprocal is positive, and finite
+        # for any value above 1 / DBL_MAX (~5.6e-309 m or l_opt)
+        packed[row] = 1.0 / packed[of]
+    return packed
 
 
 def unknown_muscle_message(name: object, known: Sequence[str]) -> str:

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel, seam
-from myotendon.curves import f_l as _f_l
+from myotendon.curves import f_l_r as _f_l_r
 from myotendon.energy import bhargava2004 as _bh
 from myotendon.energy import umberger2010 as _um
 from myotendon.energy import wang2012 as _wa
@@ -60,7 +60,8 @@ from myotendon.energy.umberger2010 import Umberger2010
 from myotendon.energy.wang2012 import Wang2012
 from myotendon.errors import ParameterError, bad
 from myotendon.mtu import element_forces, formulation_code
-from myotendon.params import P_C, P_F_MAX, P_L_OPT, P_V_MAX, P_W, MusclesLike, as_muscle_set
+from myotendon.params import (P_C, P_F_MAX, P_INV_L_OPT, P_INV_W, P_L_OPT, P_V_MAX, MusclesLike,
+                              as_muscle_set)
 
 Model = Union[Wang2012, Bhargava2004, Umberger2010]
 
@@ -115,10 +116,11 @@ def rate_terms(model, mp, p, i, u, a, l_norm, v_ce, f_active, f_passive, f_tendo
 def muscle_inputs(p, i, form, l_mtu, l_ce, v_ce, a):
     """What the metabolic models read from muscle ``i`` of ours at a state (module docstring):
     ``(l_norm, f_active, f_passive, f_tendon, f_l)``, forces in N."""
-    l_opt, w, c = p[P_L_OPT, i], p[P_W, i], p[P_C, i]
+    # the packed reciprocals, as in element_forces, so that the compiler shares x and f_L with it
+    inv_l_opt, inv_w, c = p[P_INV_L_OPT, i], p[P_INV_W, i], p[P_C, i]
     f_ce, f_pe, f_be, f_se = element_forces(p, i, form, l_mtu, l_ce, v_ce, a)
-    x = l_ce / l_opt
-    return x, f_ce, f_pe - f_be, f_se, _f_l(x, w, c)
+    x = l_ce * inv_l_opt
+    return x, f_ce, f_pe - f_be, f_se, _f_l_r(x, inv_w, c)
 
 
 @kernel(inline="always")
