@@ -51,10 +51,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from myotendon._jit import kernel, seam
-from myotendon.errors import ParameterError
-from myotendon.mtu import tension
-from myotendon.params import P_F_MAX
 from myotendon._math import SIN_COS_X_MAX, sin_cos, sin_cos_any
+from myotendon.errors import ParameterError
+from myotendon.mtu import tendon_force, tension
+from myotendon.params import P_F_MAX
 from myotendon.paths.lever import lever_from_sin_cos, lever_kernel_at, lever_sin_ref
 
 __all__ = [
@@ -92,12 +92,15 @@ taken as divergence, as is any non-finite one."""
 def muscle_tensions(p, l_new, l_ce, out):
     """Each muscle's tension [N] at the step's end (:func:`myotendon.mtu.tension`) into ``out``;
     returns the first muscle whose tension is not finite or above :data:`DIVERGED_F_NORM`
-    ``F_max`` (the run diverged; the later ones are not computed), or ``-1``."""
+    ``F_max`` (the run diverged), or ``-1``."""
+    # every tension first, the check after: a loop without an early exit vectorizes
     for i in range(out.shape[0]):
-        out[i] = tension(p, i, l_new[i], l_ce[i])
-        if not out[i] <= DIVERGED_F_NORM * p[P_F_MAX, i]:
-            return i
-    return -1
+        out[i] = tendon_force(p, i, l_new[i], l_ce[i])
+    first = -1
+    for i in range(out.shape[0] - 1, -1, -1):
+        first = i if not out[i] <= DIVERGED_F_NORM * p[P_F_MAX, i] else first
+    return first
+
 
 QMAX = 1e10
 """Body coordinates or velocities beyond this (MuJoCo's ``mjMAXVAL``) are taken as divergence."""
