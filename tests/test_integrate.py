@@ -302,8 +302,9 @@ def test_implicit_simd_passes_compile_to_simd(gh2010):
         assert re.search(r"fdiv [a-z ]*<\d+ x double>", ir), f"{f.py_func.__name__} is scalar"
 
 
-def test_implicit_with_a_short_history_takes_the_scalar_path_to_the_same_bits(gh2010):
-    # a history of two rows (as before the SIMD passes' scratch) must not be written past
+def test_implicit_with_a_short_history_takes_the_scalar_path(gh2010):
+    # a history of two rows (as before the SIMD passes' scratch) must not be written past; it
+    # starts Newton from the linear guess, so it solves the same steps to the solve's tolerance
     from myotendon.params import MuscleSet
 
     ms = MuscleSet([m.replace(name=f"{m.name}{j}") for j in range(3) for m in gh2010])
@@ -323,8 +324,10 @@ def test_implicit_with_a_short_history_takes_the_scalar_path_to_the_same_bits(gh
             advance(ms.packed, 0, code, dt, decay, u, l_mtu, l_mtu * (1 - 1e-3 * k), a, l_ce, v_ce,
                     history)
         runs.append((l_ce, v_ce, a))
-    for full, short in zip(*runs):
-        assert np.array_equal(full, short)
+    (l_full, v_full, a_full), (l_short, v_short, a_short) = runs
+    assert np.array_equal(a_full, a_short)
+    assert np.all(np.abs(l_full - l_short) <= 1e-9 * ms.l_opt)
+    assert np.all(np.abs(v_full - v_short) <= 1e-6 * ms.l_opt / dt)
 
 
 @pytest.mark.parametrize("method", ["euler", "rk4", "implicit"])
@@ -350,7 +353,7 @@ def test_implicit_simd_passes_agree_with_the_scalar_solver(gh2010):
     # the ones still open in scalar code from where the passes left them; a muscle's new length
     # is the scalar solver's (implicit_l_ce) to the solve's tolerance (the two may round a fused
     # multiply-add differently, and then accept one iteration apart)
-    from myotendon.integrate import implicit_l_ce
+    from myotendon.integrate import implicit_l_ce, velocity_guess
     from myotendon.params import MuscleSet
 
     rng = np.random.default_rng(11)
@@ -372,8 +375,9 @@ def test_implicit_simd_passes_agree_with_the_scalar_solver(gh2010):
         l_new = l_mtu * (1.0 + rng.uniform(-0.01, 0.01, n))
         advance(ms.packed, form, code, dt, decay, u, l_mtu, l_new, a, l, v, h)
         for i in range(n):
-            guess = 2.0 * v_ce[i] - history[0, i]
+            guess = velocity_guess(v_ce[i], history[0, i], history[6, i])
             expected = implicit_l_ce(ms.packed, i, form, dt, a[i], l_ce[i], guess, l_new[i])
-            assert abs(l[i] - expected) <= 1e-10 * ms.l_opt[i], (form, i)
+            # both stop within ~2e-10 l_opt of the root (the quadratic acceptance's error)
+            assert abs(l[i] - expected) <= 3e-10 * ms.l_opt[i], (form, i)
         assert np.array_equal(h[0], v_ce)
         assert np.allclose(v, (l - l_ce) / dt, rtol=1e-14, atol=0.0)

@@ -182,7 +182,8 @@ def _open_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, x_tol, done, result, 
 
 
 @kernel(inline="always")
-def _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, a, l_ce, v_ce, history_0, open_):
+def _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, v_back2, a, l_ce, v_ce,
+            history_0, history_6, open_):
     """The end of a SIMD pass for muscle ``i``: a ``done`` muscle takes its new length and
     velocity; an open one keeps its state for the next pass (its activation is already new)."""
     l_new = _floor(p, i, result)
@@ -191,11 +192,12 @@ def _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, a, l_ce, v_ce, 
     l_ce[i] = l_new if done else l_old
     v_ce[i] = (l_new - l_old) / dt if done else v_old
     history_0[i] = v_old if done else v_back
+    history_6[i] = v_back if done else v_back2
 
 
 @kernel(inline="always")
 def _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s,
-                      hi_s, dx_s, i):
+                     hi_s, dx_s, history_6, i):
     """The first SIMD pass of :func:`advance_implicit` for muscle ``i`` (``gh2010``): the new
     activation and one Newton iteration; an open muscle leaves its iterate, bracket and last
     step in ``x_s``, ``lo_s``, ``hi_s``, ``dx_s`` for the next."""
@@ -203,10 +205,11 @@ def _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_
     l_old = l_ce[i]
     v_old = v_ce[i]
     v_back = history_0[i]
+    v_back2 = history_6[i]
     l_mtu_i = l_mtu_new[i]
     lo, hi, inv_h, closed = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
     x_tol = _X_TOL * p[P_L_OPT, i]
-    x, dx_old = newton_start(lo, hi, l_old + (2.0 * v_old - v_back) * dt)
+    x, dx_old = newton_start(lo, hi, l_old + velocity_guess(v_old, v_back, v_back2) * dt)
     done = closed != 0
     result = lo if closed < 0 else hi
     done, result, x, lo, hi, dx_old = _open_iteration(
@@ -215,11 +218,13 @@ def _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_
     lo_s[i] = lo
     hi_s[i] = hi
     dx_s[i] = dx_old
-    _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, a, l_ce, v_ce, history_0, open_)
+    _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, v_back2, a, l_ce, v_ce,
+            history_0, history_6, open_)
 
 
 @kernel(inline="always")
-def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s, dx_s, i):
+def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s, dx_s,
+                    history_6, i):
     """One more Newton iteration of muscle ``i`` from the iterate, bracket and last step a pass
     left in ``x_s``, ``lo_s``, ``hi_s``, ``dx_s``, which it leaves there in turn; a muscle that
     is done (before or now) commits, like :func:`_commit`."""
@@ -228,6 +233,7 @@ def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s
     l_old = l_ce[i]
     v_old = v_ce[i]
     v_back = history_0[i]
+    v_back2 = history_6[i]
     l_mtu_i = l_mtu_new[i]
     _, _, inv_h, _ = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
     x_tol = _X_TOL * p[P_L_OPT, i]
@@ -244,6 +250,7 @@ def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s
     l_ce[i] = l_old if done else (l_new if done_now else l_old)
     v_ce[i] = v_old if done else ((l_new - l_old) / dt if done_now else v_old)
     history_0[i] = v_back if done else (v_old if done_now else v_back)
+    history_6[i] = v_back2 if done else (v_back if done_now else v_back2)
 
 
 # The SIMD passes are kernels of their own over 1-D arrays marked as not sharing memory
@@ -268,26 +275,26 @@ def _open_span(open_, start, stop):
 
 @kernel(_nrt=False, **NOALIAS)
 def _simd_pass_1(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s,
-                 dx_s):
+                 dx_s, history_6):
     """:func:`_first_iteration` of every muscle; returns the span of those left open
     (:func:`_open_span`)."""
     n = a.shape[0]
     for i in range(n):
         _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s,
-                          lo_s, hi_s, dx_s, i)
+                         lo_s, hi_s, dx_s, history_6, i)
     return _open_span(open_, 0, n)
 
 
 @kernel(_nrt=False, **NOALIAS)
 def _simd_pass_2(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s, dx_s,
-                 start, stop):
+                 history_6, start, stop):
     """:func:`_next_iteration` of the muscles ``start`` to ``stop - 1``; returns the span of
     those left open (:func:`_open_span`)."""
     for i in range(start, stop):
         # an unsigned index: a signed one that does not start at 0 might be negative, and
         # Numba's wrap-around of negative indices keeps the loop scalar
         _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s, hi_s,
-                        dx_s, np.uint64(i))
+                        dx_s, history_6, np.uint64(i))
     return _open_span(open_, start, stop)
 
 
@@ -317,8 +324,19 @@ IMPLICIT_SIMD_MIN_MUSCLES = 4
 """Fewer muscles than this skip the SIMD passes of :func:`advance_implicit`: they fill no vector,
 and the scalar solver, which stops as soon as a muscle converges, is faster for them."""
 
-IMPLICIT_HISTORY_ROWS = 6
-"""Rows of the implicit step's ``history``: the velocity one step back, then scratch."""
+IMPLICIT_HISTORY_ROWS = 7
+"""Rows of the implicit step's ``history``: the velocity one step back, scratch (rows 1-5), the
+velocity two steps back."""
+
+
+@kernel(inline="always")
+def velocity_guess(v_ce, v_back, v_back2):
+    """The fibre velocity [m/s] Newton starts the implicit step from: the quadratic through the
+    velocities now, one and two steps back, extrapolated a step (``3 v - 3 v_1 + v_2``). In a
+    walk it leaves 73 % of the muscle-steps done after one balance evaluation, against 42 % for
+    the linear ``2 v - v_1`` (docs/walker.md §12); it is only a guess, the bracket keeps every
+    step safe."""
+    return 3.0 * (v_ce - v_back) + v_back2
 
 
 @kernel(inline="always")
@@ -326,11 +344,10 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     """One implicit step of every muscle: exact activation, then backward Euler on ``l_ce``.
 
     ``decay`` holds the activation factors of :func:`myotendon.activation.activation_decay` at
-    this ``dt``. ``history[0]`` [m/s] is the velocity one step back: Newton starts from the linear
-    extrapolation ``2 v_ce - v_prev``, which in the step-excitation test saves a fifth of the
-    balance evaluations (2.3 instead of 2.9 a step in transients); it is only a guess, the
-    bracket keeps every step safe. ``history[1:6]`` is scratch (:data:`IMPLICIT_HISTORY_ROWS`);
-    a ``history`` of fewer rows takes the scalar path alone.
+    this ``dt``. ``history[0]`` and ``history[6]`` [m/s] are the velocities one and two steps
+    back: Newton starts from :func:`velocity_guess`. ``history[1:6]`` is scratch
+    (:data:`IMPLICIT_HISTORY_ROWS`); a ``history`` of fewer rows takes the scalar path alone,
+    from the linear guess.
 
     ``gh2010``: the first Newton iterations run for every muscle in loops LLVM vectorizes, with
     the :func:`myotendon.mtu.newton_iteration` that :func:`myotendon.mtu.solve_balance` runs
@@ -352,7 +369,8 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
             and history.shape[0] >= IMPLICIT_HISTORY_ROWS):
         n = a.shape[0]
         first, last = _simd_pass_1(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history[0],
-                                   history[1], history[2], history[3], history[4], history[5])
+                                   history[1], history[2], history[3], history[4], history[5],
+                                   history[6])
         for _ in range(IMPLICIT_SIMD_PASSES - 1):
             if last < 0:
                 return
@@ -361,19 +379,26 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
             start = (first >> 2) << 2
             stop = min(n, ((last >> 2) + 1) << 2)
             first, last = _simd_pass_2(p, dt, l_mtu_new, a, l_ce, v_ce, history[0], history[1],
-                                       history[2], history[3], history[4], history[5], start,
-                                       stop)
+                                       history[2], history[3], history[4], history[5],
+                                       history[6], start, stop)
         for i in range(first, last + 1):
             if history[1, i] != 0.0:
                 l_new = _finish_open(p, dt, i, l_mtu_new[i], a[i], l_ce[i], history)
+                history[6, i] = history[0, i]
                 history[0, i] = v_ce[i]
                 v_ce[i] = (l_new - l_ce[i]) / dt
                 l_ce[i] = l_new
         return
+    full = history.shape[0] >= IMPLICIT_HISTORY_ROWS
     for i in range(a.shape[0]):
         a_new = activation_step(u[i], a[i], decay, i)
-        v_guess = 2.0 * v_ce[i] - history[0, i]
+        v_back = history[0, i]
+        # a short history has no second velocity back: the guess is then linear
+        v_back2 = history[6, i] if full else 2.0 * v_back - v_ce[i]
+        v_guess = velocity_guess(v_ce[i], v_back, v_back2)
         l_new = implicit_l_ce(p, i, form, dt, a_new, l_ce[i], v_guess, l_mtu_new[i])
+        if full:
+            history[6, i] = v_back
         history[0, i] = v_ce[i]
         v_ce[i] = (l_new - l_ce[i]) / dt
         l_ce[i] = l_new
@@ -438,6 +463,8 @@ def start_history(method: int, dt: float, l_ce: NDArray[np.float64],
     state at rest has been at rest); the implicit step's scratch below it."""
     history = np.zeros((IMPLICIT_HISTORY_ROWS if method == IMPLICIT else 2, np.shape(l_ce)[0]))
     history[0] = l_ce - v_ce * dt if method == BDF2 else v_ce
+    if method == IMPLICIT:
+        history[IMPLICIT_HISTORY_ROWS - 1] = v_ce
     return history
 
 

@@ -105,6 +105,11 @@ derivative), Newton converges quadratically, and the point is within about
 ``|R''| / (2 |R'|) step^2`` of the root: over the 70,000 muscle-steps of a 6 s walk at most
 6e-11 l_opt from the root the strict test (:data:`_X_TOL`) finds. It saves one balance
 evaluation in most steps (docs/walker.md §12)."""
+STEP_Q_SLOPE = 1.0
+"""Least slope ``-R' l_opt`` [F_max per l_opt] at which :data:`STEP_Q_TOL` applies. Where the
+balance is nearly flat (a resting muscle whose tendon is just taut: ``R'`` vanishes at a double
+root) Newton is only linear and its step says little about the error; the strict tests decide
+there."""
 
 
 def formulation_code(formulation: str) -> int:
@@ -288,7 +293,8 @@ def newton_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, q_tol,
     # a Newton step this small leaves a residual far below any r_tol's purpose
     small_step = newton_ok & (step <= x_tol)
     # quadratic convergence on a smooth branch: the Newton point is within ~C step^2 of the root
-    quadratic = newton_ok & (step <= q_tol) & ((x_newton - l_ce_old) * (x - l_ce_old) > 0.0)
+    quadratic = (newton_ok & (step <= q_tol) & ((x_newton - l_ce_old) * (x - l_ce_old) > 0.0)
+                 & (-dr * p[P_L_OPT, i] >= STEP_Q_SLOPE))
     result = x if small_r else (hi if narrow else x_newton)
     x_next = x_newton if newton_ok else 0.5 * (lo + hi)
     return small_r | narrow | small_step | quadratic, result, x_next, lo, hi, abs(x_next - x)
