@@ -381,3 +381,36 @@ def test_implicit_simd_passes_agree_with_the_scalar_solver(gh2010):
             assert abs(l[i] - expected) <= 3e-10 * ms.l_opt[i], (form, i)
         assert np.array_equal(h[0], v_ce)
         assert np.allclose(v, (l - l_ce) / dt, rtol=1e-14, atol=0.0)
+
+
+def test_the_quadratic_acceptance_stays_within_the_strict_solve_s_tolerance(gh2010):
+    # an implicit step may take the Newton point once its step is below STEP_Q_TOL (no balance
+    # evaluated there); over random states it must land where the strict tests alone do, to
+    # within a few 1e-10 l_opt (the flat balance of a resting muscle whose tendon is just taut,
+    # where the slope guard matters, is test_simulate's zero-activation limit)
+    from myotendon.integrate import implicit_bracket
+    from myotendon.mtu import STEP_Q_TOL, STEP_R_TOL, solve_balance
+    from myotendon.params import MuscleSet
+
+    rng = np.random.default_rng(5)
+    ms = MuscleSet([m.replace(name=f"{m.name}{j}") for j in range(60) for m in gh2010])
+    n, dt = len(ms), 1e-3
+    a = rng.choice([0.0, 1e-6, 0.01, 0.2, 1.0], n)
+    l_mtu = (ms.l_opt + ms.l_slack) * rng.uniform(0.85, 1.15, n)
+    l_ce = ms.l_opt * rng.uniform(0.6, 1.4, n)
+    v_guess = rng.uniform(-0.5, 0.5, n) * ms.l_opt * ms.v_max
+    taken = 0
+    for form in FORMULATIONS.values():
+        for i in range(n):
+            lo, hi, inv_h, closed = implicit_bracket(ms.packed, i, form, dt, a[i], l_ce[i],
+                                                     l_mtu[i])
+            if closed != 0:
+                continue
+            x0 = l_ce[i] + v_guess[i] * dt
+            args = (ms.packed, i, form, l_mtu[i], a[i], l_ce[i], inv_h, lo, hi, x0, STEP_R_TOL)
+            quick, it_q, _ = solve_balance(*args, STEP_Q_TOL)
+            strict, it_s, _ = solve_balance(*args, 0.0)
+            assert abs(quick - strict) <= 3e-10 * ms.l_opt[i], (form, i, quick - strict)
+            assert it_q <= it_s
+            taken += it_q < it_s
+    assert taken > 100  # the acceptance did save evaluations here

@@ -333,9 +333,9 @@ velocity two steps back."""
 def velocity_guess(v_ce, v_back, v_back2):
     """The fibre velocity [m/s] Newton starts the implicit step from: the quadratic through the
     velocities now, one and two steps back, extrapolated a step (``3 v - 3 v_1 + v_2``). In a
-    walk it leaves 73 % of the muscle-steps done after one balance evaluation, against 42 % for
-    the linear ``2 v - v_1`` (docs/walker.md §12); it is only a guess, the bracket keeps every
-    step safe."""
+    6 s walk of the reflex walker 71 % of the muscle-steps are then done after one balance
+    evaluation and 94 % after two, against about 40 % after one from the linear ``2 v - v_1``
+    (docs/walker.md §12); it is only a guess, the bracket keeps every step safe."""
     return 3.0 * (v_ce - v_back) + v_back2
 
 
@@ -353,8 +353,8 @@ def advance_implicit(p, form, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history):
     the :func:`myotendon.mtu.newton_iteration` that :func:`myotendon.mtu.solve_balance` runs
     (with its quadratic acceptance, :data:`myotendon.mtu.STEP_Q_TOL`): one in a first pass, then
     up to :data:`IMPLICIT_SIMD_PASSES` ``- 1`` more passes of one iteration each while a muscle is
-    open, over the groups of four muscles from the first open one to the last (in a walk about
-    four muscle-steps in ten are done after one balance evaluation and 95 % after two). Each
+    open, over the groups of four muscles from the first open one to the last (in a walk 71 % of
+    the muscle-steps are done after one balance evaluation and 94 % after two). Each
     pass leaves an open muscle's iterate, bracket and last step in ``history[2:6]``, and the
     muscles still open after the passes (``history[1] = 1``) go on from there in scalar code
     (:func:`_finish_open`). Vector and scalar code of one iteration may round differently in

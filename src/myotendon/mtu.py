@@ -103,7 +103,7 @@ the balance there (:func:`newton_iteration`'s ``q_tol``), when the step stays on
 the kink of f_V at v = 0. There the balance is smooth (its other elements have a bounded second
 derivative), Newton converges quadratically, and the point is within about
 ``|R''| / (2 |R'|) step^2`` of the root: over the 70,000 muscle-steps of a 6 s walk at most
-6e-11 l_opt from the root the strict test (:data:`_X_TOL`) finds. It saves one balance
+1.6e-10 l_opt from the root the strict test (:data:`_X_TOL`) finds. It saves one balance
 evaluation in most steps (docs/walker.md §12)."""
 STEP_Q_SLOPE = 1.0
 """Least slope ``-R' l_opt`` [F_max per l_opt] at which :data:`STEP_Q_TOL` applies. Where the
@@ -272,7 +272,8 @@ def newton_iteration(p, i, form, l_mtu, a, l_ce_old, inv_h, r_tol, x_tol, q_tol,
     ``x`` is the answer when ``|R| <= r_tol`` with a Newton step below ``x_tol`` [m], ``hi`` when
     the bracket is narrower than ``x_tol``, the Newton point when its step is below ``x_tol``,
     or below ``q_tol`` [m] without crossing ``l_ce_old`` (the kink of f_V at v = 0, where
-    Newton is only linear; ``q_tol = 0`` turns this off, see :data:`STEP_Q_TOL`);
+    Newton is only linear) where the slope ``-R' l_opt`` is at least :data:`STEP_Q_SLOPE`
+    (``q_tol = 0`` turns this off, see :data:`STEP_Q_TOL`);
     otherwise the next iterate is the Newton point, or the bracket's middle where that leaves the
     bracket or shrinks it too slowly. Written with selects rather than early returns, so that a
     fixed number of iterations over many muscles vectorizes (:func:`myotendon.integrate.
