@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from myotendon.meter import NoMeter, new_meter_state
 from myotendon.integrate import SPECS
 from myotendon.mtu import FORMULATIONS, equilibrium
-from myotendon.params import P_L_OPT, MuscleSet
+from myotendon.params import N_FIELDS, P_L_OPT, MuscleSet
 from myotendon.presets import geyer_herr_2010
 from myotendon.simulate import run_chunk
 
@@ -204,7 +204,7 @@ def c_bench(lib: ctypes.CDLL, sc: Scenario, dt: float, scale: float = 1.0) -> Be
 
 def python_bench(sc: Scenario, dt: float, scale: float) -> Bench:
     """The plain Python loop over the protocol scaled in time by ``scale``."""
-    params = [tuple(col) for col in sc.p.T.tolist()]
+    params = [tuple(col[:N_FIELDS]) for col in sc.p.T.tolist()]  # the fields, not derived rows
     l_mtu = sc.l_mtu.tolist()
     a, l_ce, v_ce = [A0] * sc.n, sc.l_ce0.tolist(), [0.0] * sc.n
     segs = [(m, [u] * sc.n) for _, m, u in segments(dt, scale)]
