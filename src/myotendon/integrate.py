@@ -507,7 +507,7 @@ class MethodSpec:
 
     >>> spec = SPECS["implicit"]
     >>> spec.history(1e-3, np.array([0.1]), np.array([0.0])).shape
-    (6, 1)
+    (7, 1)
     """
 
     name: str
