@@ -196,6 +196,15 @@ def _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, v_back2, a, l_c
 
 
 @kernel(inline="always")
+def _store_iterate(x_s, lo_s, hi_s, dx_s, i, x, lo, hi, dx_old):
+    """Muscle ``i``'s Newton iterate, bracket and last step, kept for the next pass."""
+    x_s[i] = x
+    lo_s[i] = lo
+    hi_s[i] = hi
+    dx_s[i] = dx_old
+
+
+@kernel(inline="always")
 def _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s,
                      hi_s, dx_s, history_6, i):
     """The first SIMD pass of :func:`advance_implicit` for muscle ``i`` (``gh2010``): the new
@@ -214,10 +223,7 @@ def _first_iteration(p, dt, decay, u, l_mtu_new, a, l_ce, v_ce, history_0, open_
     result = lo if closed < 0 else hi
     done, result, x, lo, hi, dx_old = _open_iteration(
         p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, done, result, x, lo, hi, dx_old)
-    x_s[i] = x
-    lo_s[i] = lo
-    hi_s[i] = hi
-    dx_s[i] = dx_old
+    _store_iterate(x_s, lo_s, hi_s, dx_s, i, x, lo, hi, dx_old)
     _commit(p, i, dt, done, result, a_new, l_old, v_old, v_back, v_back2, a, l_ce, v_ce,
             history_0, history_6, open_)
 
@@ -240,10 +246,7 @@ def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s
     done_now, result, x, lo, hi, dx_old = _open_iteration(
         p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, False, 0.0, x_s[i], lo_s[i], hi_s[i],
         dx_s[i])
-    x_s[i] = x
-    lo_s[i] = lo
-    hi_s[i] = hi
-    dx_s[i] = dx_old
+    _store_iterate(x_s, lo_s, hi_s, dx_s, i, x, lo, hi, dx_old)
     # a muscle done before writes back what it has: its length, velocity and history are final
     open_[i] = 0.0 if done | done_now else 1.0
     l_new = _floor(p, i, result)
