@@ -55,7 +55,7 @@ from myotendon._math import SIN_COS_X_MAX, sin_cos, sin_cos_any
 from myotendon.errors import ParameterError
 from myotendon.mtu import tendon_force, tension
 from myotendon.params import P_F_MAX
-from myotendon.paths.lever import lever_from_sin_cos, lever_kernel_at, lever_sin_ref
+from myotendon.paths.lever import lever_from_term, lever_kernel_at, lever_sin_ref
 
 __all__ = [
     "C_CLAMPED", "C_INFO", "C_ROW", "C_STATUS", "C_STEP", "C_TERM_STEP", "CONTROLLERS", "DIVERGED",
@@ -323,9 +323,16 @@ class LeverPaths(NamedTuple):
     ``F`` applies the torque ``-s F lever`` on ``phi``, i.e. ``-s F lever angle_sign`` on ``q``
     (``rho`` scales the length change only, not the lever). ``f_scratch`` (per muscle),
     ``sin_ref`` (``sin(phi_ref - phi_max)`` per link), ``lever_at`` (per link, the joint
-    coordinate and lever of the last paths stage) and ``trig`` (rows: each link's ``phi`` and
-    the ``sin``, ``cos`` of ``phi - phi_max`` of the last paths stage) are derived: build it with
-    :func:`lever_paths`."""
+    coordinate and lever of the last paths stage) and the angle terms are derived: build it
+    with :func:`lever_paths`.
+
+    Angle terms: links that share a joint, its map to ``phi`` and ``phi_max`` (SOL and GAS at
+    the ankle, the three hip muscles) share one term ``t``: ``term_qpos[t]``, ``term_map[:, t]``
+    (``angle_offset``, ``angle_sign``, ``phi_max``), ``term_has_max[t]``, and ``trig[:, t]``,
+    the last paths stage's ``phi``, ``value`` and ``cos`` of
+    :func:`myotendon.paths.lever.lever_from_term` (``sin``, ``cos`` of ``phi - phi_max``, or
+    ``phi`` and 1 for the hip). Per link: its term ``link_term``, ``link_gain = s rho r0`` [m]
+    and ``link_ref``, the ``ref`` of :func:`~myotendon.paths.lever.lever_from_term`."""
 
     l_rest: NDArray[np.float64]
     muscle: NDArray[np.int64]
@@ -343,6 +350,12 @@ class LeverPaths(NamedTuple):
     sin_ref: NDArray[np.float64]
     lever_at: NDArray[np.float64]
     trig: NDArray[np.float64]
+    term_qpos: NDArray[np.int64]
+    term_map: NDArray[np.float64]
+    term_has_max: NDArray[np.bool_]
+    link_term: NDArray[np.int64]
+    link_gain: NDArray[np.float64]
+    link_ref: NDArray[np.float64]
 
 
 def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_adr: ArrayLike,
@@ -358,6 +371,11 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
     ...                 [-1.0])
     >>> p.sin_ref.round(6).tolist(), p.lever_at.shape
     ([-0.198669], (1, 2))
+    >>> two = lever_paths([0.5, 0.5], [0, 1], [0, 0], [0, 0], [0.0, 0.0], [1.0, 1.0],
+    ...                   [0.05, 0.04], [0.5, 0.5], [1.2, 1.2], [1.0, 1.1], [True, True],
+    ...                   [-1.0, 1.0])
+    >>> two.link_term.tolist(), two.trig.shape       # one joint, one phi_max: one sin_cos
+    ([0, 0], (3, 1))
     """
     f, i = np.float64, np.int64
     links = dict(muscle=np.array(muscle, dtype=i), qpos_adr=np.array(qpos_adr, dtype=i),
@@ -374,9 +392,26 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
     l_rest = np.array(l_rest, dtype=f)
     lever_at = np.zeros((n, 2))
     lever_at[:, 0] = np.nan  # no coordinate yet: the first forces stage computes its levers
-    return LeverPaths(l_rest=l_rest, **links, f_scratch=np.zeros(l_rest.shape[0]),
-                      sin_ref=lever_sin_ref(links["phi_ref"], links["phi_max"]),
-                      lever_at=lever_at, trig=np.zeros((3, n)))
+    sin_ref = lever_sin_ref(links["phi_ref"], links["phi_max"])
+    has_max = links["has_max"]
+    terms: dict[tuple, int] = {}
+    link_term = np.empty(n, dtype=i)
+    for j in range(n):
+        key = (int(links["qpos_adr"][j]), float(links["angle_offset"][j]),
+               float(links["angle_sign"][j]), float(links["phi_max"][j]) if has_max[j] else 0.0,
+               bool(has_max[j]))
+        link_term[j] = terms.setdefault(key, len(terms))
+    keys = list(terms)
+    term_map = np.array([[k[1] for k in keys], [k[2] for k in keys], [k[3] for k in keys]],
+                        dtype=f).reshape(3, len(keys))
+    return LeverPaths(
+        l_rest=l_rest, **links, f_scratch=np.zeros(l_rest.shape[0]), sin_ref=sin_ref,
+        lever_at=lever_at, trig=np.zeros((3, len(keys))),
+        term_qpos=np.array([k[0] for k in keys], dtype=i), term_map=term_map,
+        term_has_max=np.array([k[4] for k in keys], dtype=np.bool_), link_term=link_term,
+        # (s rho) r0, as lever_from_sin_cos multiplies it
+        link_gain=links["sign"] * links["rho"] * links["r0"],
+        link_ref=np.where(has_max, sin_ref, links["phi_ref"]))
 
 
 @kernel(inline="always")
@@ -391,27 +426,29 @@ def lever_link(paths, j, q):
 
 @kernel(inline="always")
 def _lever_trig(paths, engine):
-    """Every link's Geyer angle, ``sin`` and ``cos`` of ``phi - phi_max`` into ``paths.trig``:
-    gathered first, so that the sines and cosines are one vector pass
-    (:func:`myotendon._math.sin_cos`; the C library's beyond its range)."""
-    n = paths.muscle.shape[0]
-    trig = paths.trig
-    for j in range(n):
-        trig[0, j] = paths.angle_offset[j] + paths.angle_sign[j] * engine.qpos[paths.qpos_adr[j]]
-    for j in range(n):
-        trig[1, j], trig[2, j] = sin_cos(trig[0, j] - paths.phi_max[j])
-    for j in range(n):
-        x = trig[0, j] - paths.phi_max[j]
-        if not abs(x) <= SIN_COS_X_MAX:
-            trig[1, j], trig[2, j] = sin_cos_any(x)
+    """Every angle term's ``phi``, ``value`` and ``cos`` into ``paths.trig``
+    (:class:`LeverPaths`): the Geyer angles gathered first, so that the sines and cosines are
+    one vector pass (:func:`myotendon._math.sin_cos`; the C library's beyond its range)."""
+    trig, term = paths.trig, paths.term_map
+    n = trig.shape[1]
+    for t in range(n):
+        trig[0, t] = term[0, t] + term[1, t] * engine.qpos[paths.term_qpos[t]]
+    for t in range(n):
+        s, c = sin_cos(trig[0, t] - term[2, t])
+        trig[1, t] = s if paths.term_has_max[t] else trig[0, t]
+        trig[2, t] = c if paths.term_has_max[t] else 1.0
+    for t in range(n):
+        x = trig[0, t] - term[2, t]
+        if paths.term_has_max[t] and not abs(x) <= SIN_COS_X_MAX:
+            trig[1, t], trig[2, t] = sin_cos_any(x)
 
 
 @kernel(inline="always")
 def _trig_link(paths, j):
     """:func:`lever_link` of link ``j`` from ``paths.trig`` (:func:`_lever_trig`)."""
-    return lever_from_sin_cos(paths.trig[0, j], paths.trig[1, j], paths.trig[2, j],
-                              paths.r0[j], paths.rho[j], paths.phi_ref[j], paths.sin_ref[j],
-                              paths.has_max[j], paths.sign[j])
+    t = paths.link_term[j]
+    return lever_from_term(paths.trig[1, t], paths.trig[2, t], paths.link_gain[j],
+                           paths.link_ref[j], paths.r0[j])
 
 
 def _lever_sense(paths, engine, dt, l_now, l_new):
@@ -421,9 +458,8 @@ def _lever_sense(paths, engine, dt, l_now, l_new):
         l_new[i] = 0.0
     _lever_trig(paths, engine)
     for j in range(paths.muscle.shape[0]):
-        q = engine.qpos[paths.qpos_adr[j]]
         dl, lever, dl_dphi = _trig_link(paths, j)
-        paths.lever_at[j, 0] = q
+        paths.lever_at[j, 0] = engine.qpos[paths.qpos_adr[j]]
         paths.lever_at[j, 1] = lever
         i = paths.muscle[j]
         l_now[i] += dl

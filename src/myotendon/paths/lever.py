@@ -34,8 +34,8 @@ from myotendon._jit import kernel
 from myotendon._math import sin_cos_any
 from myotendon.errors import bad
 
-__all__ = ["lever_arm", "lever_from_sin_cos", "lever_kernel", "lever_kernel_at",
-           "lever_length_change", "lever_sin_ref", "lever_torque"]
+__all__ = ["lever_arm", "lever_from_sin_cos", "lever_from_term", "lever_kernel",
+           "lever_kernel_at", "lever_length_change", "lever_sin_ref", "lever_torque"]
 
 
 @kernel(inline="always")
@@ -81,10 +81,25 @@ def lever_from_sin_cos(phi: float, s: float, c: float, r0: float, rho: float, ph
     ...                    math.sin(-0.2), True, 1.0)[0]
     0.0
     """
-    s_rho_r0 = sign * rho * r0
     if has_max:
-        return s_rho_r0 * (s - sin_ref), r0 * c, s_rho_r0 * c
-    return s_rho_r0 * (phi - phi_ref), r0, s_rho_r0
+        return lever_from_term(s, c, sign * rho * r0, sin_ref, r0)
+    return lever_from_term(phi, 1.0, sign * rho * r0, phi_ref, r0)
+
+
+@kernel(inline="always")
+def lever_from_term(value: float, cos: float, gain: float, ref: float,
+                    r0: float) -> tuple[float, float, float]:
+    """The module's equations in one form for every link: length change ``gain (value - ref)``
+    [m], lever ``r0 cos`` [m] and ``d(dl)/dphi = gain cos`` [m/rad], with ``gain = s rho r0``
+    [m]; ``value = sin(phi - phi_max)``, ``cos = cos(phi - phi_max)`` and ``ref = sin(phi_ref -
+    phi_max)`` for a link with a maximum (ankle, knee), ``value = phi``, ``cos = 1`` and ``ref =
+    phi_ref`` for the hip's constant lever. Branch-free: a loop over links of both kinds
+    compiles to straight code.
+
+    >>> lever_from_term(0.5, 1.0, -0.5, 0.25, 0.5)
+    (-0.125, 0.5, -0.5)
+    """
+    return gain * (value - ref), r0 * cos, gain * cos
 
 
 def lever_sin_ref(phi_ref: ArrayLike, phi_max: ArrayLike) -> NDArray[np.float64]:
