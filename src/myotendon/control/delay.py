@@ -13,7 +13,7 @@ when it is continued) remembers it once.
 [0.0, 0.0, 0.0, 1.0, 2.0]
 
 :func:`delay_line_step` does the same for all of a line's signals at once, with the ring
-buffer's two rows found once (an integer division each) rather than per signal.
+buffer's two rows found once (one integer division) rather than per signal.
 """
 
 from __future__ import annotations
@@ -63,7 +63,11 @@ def new_delay_line(lag: int, n: int, fill: NDArray[np.float64]) -> DelayLine:
 def delay_rows(line, k):
     """The rows of step ``k`` and of step ``k - lag`` in ``line``'s ring buffer."""
     slots = line.buffer.shape[0]
-    return k % slots, (k - line.lag) % slots
+    put = k % slots
+    # with lag + 1 slots, k - lag is k + 1 modulo slots: the row after put's, without a second
+    # integer division
+    get = put + 1
+    return put, get if get < slots else 0
 
 
 @kernel(inline="always")

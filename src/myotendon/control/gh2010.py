@@ -67,7 +67,7 @@ from numpy.typing import NDArray
 from myotendon._jit import kernel
 from myotendon.control.delay import DelayLine, delay_line_step, delay_steps, new_delay_line
 from myotendon.errors import ParameterError
-from myotendon.mtu import tension
+from myotendon.mtu import tendon_force
 from myotendon.mujoco.controllers import CompiledController, ControlContext
 from myotendon.mujoco.stages import CONTROLLERS
 from myotendon.params import P_F_MAX, P_L_OPT
@@ -262,6 +262,19 @@ def _fill(line, values):
             line.buffer[r, j] = values[j]
 
 
+@kernel(inline="always")
+def _force_sensor(p, state, i):
+    """Muscle ``i``'s force sensor ``F = F_SE / F_max`` (dimensionless), its tension at the
+    state's ``(l_mtu, l_ce)`` (:func:`myotendon.mtu.tendon_force`, inlined)."""
+    return tendon_force(p, i, state.l_mtu[i], state.l_ce[i]) / p[P_F_MAX, i]
+
+
+@kernel(inline="always")
+def _length_sensor(p, state, i):
+    """Muscle ``i``'s length sensor ``L = l_ce / l_opt`` (dimensionless)."""
+    return state.l_ce[i] / p[P_L_OPT, i]
+
+
 def _gh2010(ctrl, k, engine, muscles, state):
     if ctrl.k_last[0] != k:
         for i in range(ctrl.mem.shape[0]):
@@ -272,16 +285,18 @@ def _gh2010(ctrl, k, engine, muscles, state):
     b = ctrl.buf  # scratch: no allocation per step
     s20, s10, s5 = b[0:6], b[6:14], b[14:26]
     d20, d10, d5 = b[26:32], b[32:40], b[40:52]
-    load_now, f, lce, u = b[52:54], b[54:61], b[61:68], b[68:75]
+    load_now, u = b[52:54], b[68:75]
     for leg in range(2):
         mus = ctrl.muscle[leg]
-        # sensors now
-        for j in range(7):
-            i = mus[j]
-            # the law reads the forces of SOL, GAS, VAS, HAM, GLU, not of TA and HFL
-            if j != _TA and j != _HFL:
-                f[j] = tension(p, i, state.l_mtu[i], state.l_ce[i]) / p[P_F_MAX, i]
-            lce[j] = state.l_ce[i] / p[P_L_OPT, i]
+        # sensors now: only the forces and lengths the law reads
+        s20[3 * leg + 0] = _force_sensor(p, state, mus[_SOL])
+        s20[3 * leg + 1] = _force_sensor(p, state, mus[_GAS])
+        s20[3 * leg + 2] = _length_sensor(p, state, mus[_TA])
+        s10[4 * leg + 0] = _force_sensor(p, state, mus[_VAS])
+        s5[5 * leg + 0] = _force_sensor(p, state, mus[_HAM])
+        s5[5 * leg + 1] = _force_sensor(p, state, mus[_GLU])
+        s5[5 * leg + 2] = _length_sensor(p, state, mus[_HAM])
+        s5[5 * leg + 3] = _length_sensor(p, state, mus[_HFL])
         phi_k = c[0] + c[1] * engine.qpos[ctrl.knee[leg, 0]]
         phi_k_dot = c[1] * engine.qvel[ctrl.knee[leg, 1]]
         stance = 0.0
@@ -295,17 +310,9 @@ def _gh2010(ctrl, k, engine, muscles, state):
         else:
             load = ctrl.mem0[4 * leg + _M_LOAD] + c[4] * (raw - ctrl.mem0[4 * leg + _M_LOAD])
         load_now[leg] = load
-        s20[3 * leg + 0] = f[_SOL]
-        s20[3 * leg + 1] = f[_GAS]
-        s20[3 * leg + 2] = lce[_TA]
-        s10[4 * leg + 0] = f[_VAS]
         s10[4 * leg + 1] = phi_k
         s10[4 * leg + 2] = phi_k_dot
         s10[4 * leg + 3] = stance
-        s5[5 * leg + 0] = f[_HAM]
-        s5[5 * leg + 1] = f[_GLU]
-        s5[5 * leg + 2] = lce[_HAM]
-        s5[5 * leg + 3] = lce[_HFL]
         s5[5 * leg + 4] = load
     s5[10] = engine.qpos[ctrl.trunk[0]]
     s5[11] = engine.qvel[ctrl.trunk[1]]
