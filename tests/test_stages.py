@@ -302,7 +302,7 @@ def test_the_forces_stage_reuses_a_lever_only_at_the_coordinate_it_was_computed_
         qpos_adr=[m.jnt_qposadr[j]] * 2, dof_adr=[m.jnt_dofadr[j]] * 2,
         angle_offset=[np.pi, np.pi], angle_sign=[-1.0, -1.0], r0=[0.05, 0.04], rho=[0.7, 0.5],
         phi_max=[2.4, 0.0], phi_ref=[2.9, 2.5], has_max=[True, False], sign=[1.0, -1.0])
-    assert paths.sin_ref[0] == math.sin(2.9 - 2.4) and np.isnan(paths.lever_at[:, 0]).all()
+    assert paths.sin_ref[0] == math.sin(2.9 - 2.4) and np.isnan(paths.trig[3]).all()
     sim = arm.simulator()
     sim.paths = paths
     sim.reset(0.0, qpos0=[0.2, 1.0], qvel0=[0.0, 0.0])
@@ -321,9 +321,9 @@ def test_the_forces_stage_reuses_a_lever_only_at_the_coordinate_it_was_computed_
         return sim.d.qfrc_applied[dof]
 
     fresh = torque(1.3, sense=True)
-    assert paths.lever_at[0, 0] == 1.3
+    assert np.all(paths.trig[3] == 1.3)
     stale = torque(0.6, sense=False)                   # the cache is of q = 1.3: not used
-    assert paths.lever_at[0, 0] == 1.3
+    assert np.all(paths.trig[3] == 1.3)
     assert stale == torque(0.6, sense=True) and stale != fresh
     f = paths.f_scratch[:2]
     levers = np.array([0.05 * np.cos(np.pi - 0.6 - 2.4), 0.04])

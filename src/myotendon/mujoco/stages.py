@@ -322,8 +322,7 @@ class LeverPaths(NamedTuple):
     length with every joint at ``phi_ref`` (``l_opt + l_slack`` in the walker). The tension
     ``F`` applies the torque ``-s F lever`` on ``phi``, i.e. ``-s F lever angle_sign`` on ``q``
     (``rho`` scales the length change only, not the lever). ``f_scratch`` (per muscle),
-    ``sin_ref`` (``sin(phi_ref - phi_max)`` per link), ``lever_at`` (per link, the joint
-    coordinate and lever of the last paths stage) and the angle terms are derived: build it
+    ``sin_ref`` (``sin(phi_ref - phi_max)`` per link) and the angle terms are derived: build it
     with :func:`lever_paths`.
 
     Angle terms: links that share a joint, its map to ``phi`` and ``phi_max`` (SOL and GAS at
@@ -331,7 +330,8 @@ class LeverPaths(NamedTuple):
     (``angle_offset``, ``angle_sign``, ``phi_max``), ``term_has_max[t]``, and ``trig[:, t]``,
     the last paths stage's ``phi``, ``value`` and ``cos`` of
     :func:`myotendon.paths.lever.lever_from_term` (``sin``, ``cos`` of ``phi - phi_max``, or
-    ``phi`` and 1 for the hip). Per link: its term ``link_term``, ``link_gain = s rho r0`` [m]
+    ``phi`` and 1 for the hip) and the joint coordinate ``q`` they are of (NaN before the first
+    stage), which the forces stage of the same step reuses. Per link: its term ``link_term``, ``link_gain = s rho r0`` [m]
     and ``link_ref``, the ``ref`` of :func:`~myotendon.paths.lever.lever_from_term`."""
 
     l_rest: NDArray[np.float64]
@@ -348,7 +348,6 @@ class LeverPaths(NamedTuple):
     sign: NDArray[np.float64]
     f_scratch: NDArray[np.float64]
     sin_ref: NDArray[np.float64]
-    lever_at: NDArray[np.float64]
     trig: NDArray[np.float64]
     term_qpos: NDArray[np.int64]
     term_map: NDArray[np.float64]
@@ -363,19 +362,18 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
                 phi_max: ArrayLike, phi_ref: ArrayLike, has_max: ArrayLike,
                 sign: ArrayLike) -> LeverPaths:
     """A :class:`LeverPaths` of the given links (one entry per link, ``l_rest`` one per
-    muscle), with its derived arrays: each link's ``sin(phi_ref - phi_max)`` (``sin_ref``) and
-    the scratch ``lever_at`` (link ``j``'s joint coordinate and lever at the last paths stage,
-    which the forces stage of the same step reuses), ``f_scratch`` the tensions.
+    muscle), with its derived arrays: each link's ``sin(phi_ref - phi_max)`` (``sin_ref``), the
+    angle terms (:class:`LeverPaths`) and ``f_scratch`` the tensions.
 
     >>> p = lever_paths([0.5], [0], [0], [0], [0.0], [1.0], [0.05], [0.5], [1.2], [1.0], [True],
     ...                 [-1.0])
-    >>> p.sin_ref.round(6).tolist(), p.lever_at.shape
-    ([-0.198669], (1, 2))
+    >>> p.sin_ref.round(6).tolist(), p.trig.shape
+    ([-0.198669], (4, 1))
     >>> two = lever_paths([0.5, 0.5], [0, 1], [0, 0], [0, 0], [0.0, 0.0], [1.0, 1.0],
     ...                   [0.05, 0.04], [0.5, 0.5], [1.2, 1.2], [1.0, 1.1], [True, True],
     ...                   [-1.0, 1.0])
     >>> two.link_term.tolist(), two.trig.shape       # one joint, one phi_max: one sin_cos
-    ([0, 0], (3, 1))
+    ([0, 0], (4, 1))
     """
     f, i = np.float64, np.int64
     links = dict(muscle=np.array(muscle, dtype=i), qpos_adr=np.array(qpos_adr, dtype=i),
@@ -390,8 +388,6 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
             raise ParameterError(f"lever paths: {name} must have one entry per link ({n}), "
                                  f"got shape {value.shape}")
     l_rest = np.array(l_rest, dtype=f)
-    lever_at = np.zeros((n, 2))
-    lever_at[:, 0] = np.nan  # no coordinate yet: the first forces stage computes its levers
     sin_ref = lever_sin_ref(links["phi_ref"], links["phi_max"])
     has_max = links["has_max"]
     terms: dict[tuple, int] = {}
@@ -406,7 +402,8 @@ def lever_paths(l_rest: ArrayLike, muscle: ArrayLike, qpos_adr: ArrayLike, dof_a
                         dtype=f).reshape(3, len(keys))
     return LeverPaths(
         l_rest=l_rest, **links, f_scratch=np.zeros(l_rest.shape[0]), sin_ref=sin_ref,
-        lever_at=lever_at, trig=np.zeros((3, len(keys))),
+        # no coordinate yet (row 3): the first forces stage computes its levers
+        trig=np.vstack([np.zeros((3, len(keys))), np.full((1, len(keys)), np.nan)]),
         term_qpos=np.array([k[0] for k in keys], dtype=i), term_map=term_map,
         term_has_max=np.array([k[4] for k in keys], dtype=np.bool_), link_term=link_term,
         # (s rho) r0, as lever_from_sin_cos multiplies it
@@ -426,13 +423,14 @@ def lever_link(paths, j, q):
 
 @kernel(inline="always")
 def _lever_trig(paths, engine):
-    """Every angle term's ``phi``, ``value`` and ``cos`` into ``paths.trig``
+    """Every angle term's ``phi``, ``value``, ``cos`` and ``q`` into ``paths.trig``
     (:class:`LeverPaths`): the Geyer angles gathered first, so that the sines and cosines are
     one vector pass (:func:`myotendon._math.sin_cos`; the C library's beyond its range)."""
     trig, term = paths.trig, paths.term_map
     n = trig.shape[1]
     for t in range(n):
-        trig[0, t] = term[0, t] + term[1, t] * engine.qpos[paths.term_qpos[t]]
+        trig[3, t] = engine.qpos[paths.term_qpos[t]]
+        trig[0, t] = term[0, t] + term[1, t] * trig[3, t]
     for t in range(n):
         s, c = sin_cos(trig[0, t] - term[2, t])
         trig[1, t] = s if paths.term_has_max[t] else trig[0, t]
@@ -458,9 +456,7 @@ def _lever_sense(paths, engine, dt, l_now, l_new):
         l_new[i] = 0.0
     _lever_trig(paths, engine)
     for j in range(paths.muscle.shape[0]):
-        dl, lever, dl_dphi = _trig_link(paths, j)
-        paths.lever_at[j, 0] = engine.qpos[paths.qpos_adr[j]]
-        paths.lever_at[j, 1] = lever
+        dl, _, dl_dphi = _trig_link(paths, j)
         i = paths.muscle[j]
         l_now[i] += dl
         l_new[i] += dl_dphi * paths.angle_sign[j] * engine.qvel[paths.dof_adr[j]]
@@ -473,12 +469,27 @@ def _lever_apply(paths, engine, p, l_new, l_ce):
     failed = muscle_tensions(p, l_new, l_ce, f)
     if failed >= 0:
         return failed
+    qfrc = engine.qfrc_applied
+    # the paths stage of this step left every term at this very coordinate, unless the caller
+    # moved the body since (then the levers are computed again, to the same bits)
+    fresh = True
+    for t in range(paths.term_qpos.shape[0]):
+        fresh &= paths.trig[3, t] == engine.qpos[paths.term_qpos[t]]
+    # the links of one joint follow each other: their torques are summed in a register, in
+    # link order, and stored once, rather than each through memory after the last
+    dof = -1
+    torque = 0.0
     for j in range(paths.muscle.shape[0]):
-        # the paths stage of this step left each link's lever at this very coordinate
-        q = engine.qpos[paths.qpos_adr[j]]
-        lever = paths.lever_at[j, 1] if paths.lever_at[j, 0] == q else lever_link(paths, j, q)[1]
-        engine.qfrc_applied[paths.dof_adr[j]] -= (paths.sign[j] * f[paths.muscle[j]] * lever
-                                                  * paths.angle_sign[j])
+        if paths.dof_adr[j] != dof:
+            if dof >= 0:
+                qfrc[dof] = torque
+            dof = paths.dof_adr[j]
+            torque = qfrc[dof]
+        lever = (_trig_link(paths, j)[1] if fresh
+                 else lever_link(paths, j, engine.qpos[paths.qpos_adr[j]])[1])
+        torque -= paths.sign[j] * f[paths.muscle[j]] * lever * paths.angle_sign[j]
+    if dof >= 0:
+        qfrc[dof] = torque
     return -1
 
 
