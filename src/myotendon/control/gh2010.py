@@ -375,8 +375,7 @@ def _gh2010(ctrl, k, engine, muscles, state):
             u[_HAM] = g[_S0] + g[_G_HAM] * f_ham
             u[_GLU] = g[_S0] + g[_G_GLU] * f_glu
         for j in range(7):
-            if u[j] < 0.0 or u[j] > 1.0:
-                clamped += 1
+            clamped += 1 if (u[j] < 0.0) | (u[j] > 1.0) else 0  # a count, not a branch
             state.u[ctrl.muscle[leg, j]] = min(max(u[j], U_MIN), 1.0)
         out = ctrl.out_adr + 4 * leg
         engine.userdata[out] = 1.0 if st else 0.0
