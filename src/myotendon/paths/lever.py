@@ -15,9 +15,10 @@ conserve virtual work by that factor, and it is reproduced as published), and ``
 whether growing ``phi`` lengthens (+1) or shortens (-1) the muscle. A tension ``F`` applies the
 torque ``-s F r`` on ``phi``. At GH2010's reference posture ``l_mtu = l_opt + l_slack + Σ Δl``.
 
-:func:`lever_kernel_at` is the one place of these equations; the NumPy functions below (through
-:func:`lever_kernel`) and the compiled coupled loop (:class:`myotendon.mujoco.stages.LeverPaths`)
-both call it.
+:func:`lever_from_term` is the one place of these equations, in one branch-free form for both
+kinds of link; :func:`lever_kernel_at` (and through it :func:`lever_kernel` and the NumPy
+functions below) and the compiled coupled loop (:class:`myotendon.mujoco.stages.LeverPaths`)
+call it.
 
 >>> round(float(lever_length_change(0.1, r0=0.05, rho=0.5, phi_ref=0.0)), 6)
 0.0025
