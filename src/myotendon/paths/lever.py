@@ -15,9 +15,10 @@ conserve virtual work by that factor, and it is reproduced as published), and ``
 whether growing ``phi`` lengthens (+1) or shortens (-1) the muscle. A tension ``F`` applies the
 torque ``-s F r`` on ``phi``. At GH2010's reference posture ``l_mtu = l_opt + l_slack + Σ Δl``.
 
-:func:`lever_kernel_at` is the one place of these equations; the NumPy functions below (through
-:func:`lever_kernel`) and the compiled coupled loop (:class:`myotendon.mujoco.stages.LeverPaths`)
-both call it.
+:func:`lever_from_term` is the one place of these equations, in one branch-free form for both
+kinds of link; :func:`lever_kernel_at` (and through it :func:`lever_kernel` and the NumPy
+functions below) and the compiled coupled loop (:class:`myotendon.mujoco.stages.LeverPaths`)
+call it.
 
 >>> round(float(lever_length_change(0.1, r0=0.05, rho=0.5, phi_ref=0.0)), 6)
 0.0025
@@ -34,8 +35,8 @@ from myotendon._jit import kernel
 from myotendon._math import sin_cos_any
 from myotendon.errors import bad
 
-__all__ = ["lever_arm", "lever_from_sin_cos", "lever_kernel", "lever_kernel_at",
-           "lever_length_change", "lever_sin_ref", "lever_torque"]
+__all__ = ["lever_arm", "lever_from_sin_cos", "lever_from_term", "lever_kernel",
+           "lever_kernel_at", "lever_length_change", "lever_sin_ref", "lever_torque"]
 
 
 @kernel(inline="always")
@@ -81,10 +82,25 @@ def lever_from_sin_cos(phi: float, s: float, c: float, r0: float, rho: float, ph
     ...                    math.sin(-0.2), True, 1.0)[0]
     0.0
     """
-    s_rho_r0 = sign * rho * r0
     if has_max:
-        return s_rho_r0 * (s - sin_ref), r0 * c, s_rho_r0 * c
-    return s_rho_r0 * (phi - phi_ref), r0, s_rho_r0
+        return lever_from_term(s, c, sign * rho * r0, sin_ref, r0)
+    return lever_from_term(phi, 1.0, sign * rho * r0, phi_ref, r0)
+
+
+@kernel(inline="always")
+def lever_from_term(value: float, cos: float, gain: float, ref: float,
+                    r0: float) -> tuple[float, float, float]:
+    """The module's equations in one form for every link: length change ``gain (value - ref)``
+    [m], lever ``r0 cos`` [m] and ``d(dl)/dphi = gain cos`` [m/rad], with ``gain = s rho r0``
+    [m]; ``value = sin(phi - phi_max)``, ``cos = cos(phi - phi_max)`` and ``ref = sin(phi_ref -
+    phi_max)`` for a link with a maximum (ankle, knee), ``value = phi``, ``cos = 1`` and ``ref =
+    phi_ref`` for the hip's constant lever. Branch-free: a loop over links of both kinds
+    compiles to straight code.
+
+    >>> lever_from_term(0.5, 1.0, -0.5, 0.25, 0.5)
+    (-0.125, 0.5, -0.5)
+    """
+    return gain * (value - ref), r0 * cos, gain * cos
 
 
 def lever_sin_ref(phi_ref: ArrayLike, phi_max: ArrayLike) -> NDArray[np.float64]:
