@@ -331,8 +331,9 @@ class LeverPaths(NamedTuple):
     the last paths stage's ``phi``, ``value`` and ``cos`` of
     :func:`myotendon.paths.lever.lever_from_term` (``sin``, ``cos`` of ``phi - phi_max``, or
     ``phi`` and 1 for the hip) and the joint coordinate ``q`` they are of (NaN before the first
-    stage), which the forces stage of the same step reuses. Per link: its term ``link_term``, ``link_gain = s rho r0`` [m]
-    and ``link_ref``, the ``ref`` of :func:`~myotendon.paths.lever.lever_from_term`."""
+    stage), which the forces stage of the same step reuses. Per link: its term ``link_term``,
+    ``link_gain = s rho r0`` [m] and ``link_ref``, the ``ref`` of
+    :func:`~myotendon.paths.lever.lever_from_term`."""
 
     l_rest: NDArray[np.float64]
     muscle: NDArray[np.int64]
