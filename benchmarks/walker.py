@@ -20,7 +20,8 @@ shared; the whole-step times are the thread's CPU time, ``time.thread_time``):
   Numba's reference counting (as it was before ``run_steps`` dropped it), in this process;
 - where the time goes: the same steps with a timestamp (``clock_gettime``, wall time: best of
   the rounds) between the stages, each stage's share at the real states of the walk, the
-  timer's own cost subtracted;
+  timer's own cost subtracted (the timestamps change how the loop compiles, so the shares are
+  not each stage's own cost: ``benchmarks/walker_stages.py`` measures that);
 - the gait (speed, step length) at 1, 0.5 and 0.25 ms (``--gait-seconds``; the reflex
   delays of 5, 10 and 20 ms must be whole steps, so 2 ms is not a step the walker takes).
 """
@@ -317,6 +318,9 @@ def main() -> None:
     print(f"{'  sum of the stages':44s} {net['full'].sum() * 1e6:8.3f} "
           f"{net['plain'].sum() * 1e6:8.3f} {net['plain'].sum() / t_bare:9.2f} "
           f"{net['metered'].sum() * 1e6:8.3f}")
+    print("  (the timestamps change the code they time, so these shares are not each stage's own "
+          "cost:\n   benchmarks/walker_stages.py measures that, the step compiled with one stage "
+          "run twice)")
     print(f"\nwalker: {best['plain'] / 1e-3:.4f} s wall per simulated second, "
           f"{1e-3 / best['plain']:.0f}x real time; {best['plain'] / t_bare:.2f}x a bare "
           f"mj_step with the timer off as in the loop (target <= 1.5x), "
