@@ -135,10 +135,23 @@ def implicit_bracket(p, i, form, dt, a_new, l_ce, l_mtu_new):
 
 
 @kernel(inline="always")
+def _step_length(p, i, dt):
+    """``v_max l_opt dt`` [m]: how far muscle ``i``'s fibre shortens over a step at ``v_max``."""
+    return p[P_V_MAX, i] * p[P_L_OPT, i] * dt
+
+
+@kernel(inline="always")
+def _inv_h(p, i, dt):
+    """``1 / (v_max l_opt dt)`` [1/m]: the factor that turns a length change over the step into
+    ``v_norm`` (docs/model.md §4)."""
+    return 1.0 / _step_length(p, i, dt)
+
+
+@kernel(inline="always")
 def _bracket_gh2010(p, i, dt, a_new, l_ce, l_mtu_new):
     """:func:`implicit_bracket` for ``gh2010``."""
     l_opt = p[P_L_OPT, i]
-    vl = p[P_V_MAX, i] * l_opt * dt
+    vl = _step_length(p, i, dt)
     hi = taut_length(p, i, GH2010, l_mtu_new)
     lo = l_ce - vl
     closed = -1 if hi <= lo else (1 if (a_new == 0.0) & (hi <= l_opt) else 0)
@@ -148,7 +161,7 @@ def _bracket_gh2010(p, i, dt, a_new, l_ce, l_mtu_new):
 @kernel(inline="always")
 def _bracket_geyer2003(p, i, dt, a_new, l_ce, l_mtu_new):
     """:func:`implicit_bracket` for ``geyer2003``."""
-    vl = p[P_V_MAX, i] * p[P_L_OPT, i] * dt
+    vl = _step_length(p, i, dt)
     inv_h = 1.0 / vl
     lo = l_ce - vl
     hi = l_ce + vl
@@ -241,7 +254,7 @@ def _next_iteration(p, dt, l_mtu_new, a, l_ce, v_ce, history_0, open_, x_s, lo_s
     v_back = history_0[i]
     v_back2 = history_6[i]
     l_mtu_i = l_mtu_new[i]
-    _, _, inv_h, _ = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_i)
+    inv_h = _inv_h(p, i, dt)
     x_tol = _X_TOL * p[P_L_OPT, i]
     done_now, result, x, lo, hi, dx_old = _open_iteration(
         p, i, GH2010, l_mtu_i, a_new, l_old, inv_h, x_tol, False, 0.0, x_s[i], lo_s[i], hi_s[i],
@@ -307,7 +320,7 @@ def _finish_open(p, dt, i, l_mtu_new, a_new, l_old, history):
     the iterate, bracket and last step they left in ``history[2:6]``, as
     :func:`myotendon.mtu.solve_balance` would (up to its iteration limit, then its last
     iterate)."""
-    _, _, inv_h, _ = _bracket_gh2010(p, i, dt, a_new, l_old, l_mtu_new)
+    inv_h = _inv_h(p, i, dt)
     x_tol = _X_TOL * p[P_L_OPT, i]
     x, lo, hi, dx_old = history[2, i], history[3, i], history[4, i], history[5, i]
     result = x
