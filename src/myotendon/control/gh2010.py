@@ -216,6 +216,10 @@ class GH2010Law(NamedTuple):
     buf: NDArray[np.float64]
 
 
+_BUF_SIZE = 61
+"""Scratch slots of the law per step: signals now and delayed (52), both legs' load, one leg's
+excitations."""
+
 # memory per leg (4 slots each): filtered load, held take-off lean, DS flag, delayed stance
 _M_LOAD, _M_THETA_TO, _M_DS, _M_STANCE = range(4)
 # muscles within a leg
@@ -248,7 +252,7 @@ class GH2010Reflex(CompiledController):
             new_delay_line(lag["knee"], 8, np.zeros(8)),
             new_delay_line(lag["hip"], 12, np.zeros(12)),
             np.zeros(8), np.zeros(8), np.array([-1], dtype=np.int64),
-            np.zeros(1, dtype=np.int64), np.zeros(80))
+            np.zeros(1, dtype=np.int64), np.zeros(_BUF_SIZE))
 
 
 def _is_full(gains: Any) -> bool:
@@ -285,7 +289,7 @@ def _gh2010(ctrl, k, engine, muscles, state):
     b = ctrl.buf  # scratch: no allocation per step
     s20, s10, s5 = b[0:6], b[6:14], b[14:26]
     d20, d10, d5 = b[26:32], b[32:40], b[40:52]
-    load_now, u = b[52:54], b[68:75]
+    load_now, u = b[52:54], b[54:61]
     for leg in range(2):
         mus = ctrl.muscle[leg]
         # sensors now: only the forces and lengths the law reads
