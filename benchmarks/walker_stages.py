@@ -40,6 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 import myotendon.mujoco.loop as loop  # noqa: E402
 from myotendon._jit import FASTMATH  # noqa: E402
 from myotendon.mujoco._capi import timer_off  # noqa: E402
+from myotendon.mujoco.simulator import copy_kind  # noqa: E402
 from myotendon.walker.build import walker_simulator  # noqa: E402
 
 _STATE_FIELDS = ("u", "a", "l_ce", "v_ce", "l_now", "l_mtu", "history")
@@ -114,16 +115,6 @@ def compiled_loop(stage: str | None):
                       _nrt=False)(scope[name])
 
 
-def _deep_copy(x):
-    if isinstance(x, np.ndarray):
-        return x.copy()
-    if isinstance(x, tuple) and hasattr(x, "_fields"):
-        return type(x)(*(_deep_copy(v) for v in x))
-    if isinstance(x, tuple):
-        return tuple(_deep_copy(v) for v in x)
-    return x
-
-
 def _bare_xml() -> str:
     from importlib import resources
 
@@ -145,7 +136,7 @@ def main() -> None:
     if sim.status != 0:
         raise SystemExit(f"the walk to t = 3 s failed: {sim.message()}")
     snap = sim.snapshot()
-    scratch = (_deep_copy(sim.state), _deep_copy(sim._source.kind), _deep_copy(sim.forces),
+    scratch = (copy_kind(sim.state), copy_kind(sim._source.kind), copy_kind(sim.forces),
                sim.engine._replace(qfrc_applied=sim.engine.qfrc_applied.copy(),
                                    userdata=sim.engine.userdata.copy()))
     bare_m = mujoco.MjModel.from_xml_string(_bare_xml())
