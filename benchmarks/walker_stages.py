@@ -169,6 +169,7 @@ def main() -> None:
     final = {}
     for f in loops.values():  # compile
         walk(f)
+    bare()  # mj_step_n compiles on its first call: not inside a timed round
     for r in range(args.rounds):
         best["bare"] = min(best["bare"], bare())
         for name, f in loops.items():
